@@ -1,0 +1,92 @@
+//! `sinew eval`: JSON lines in, JSON lines out.
+
+use std::io::{BufRead, Write};
+
+use serde_json::{Map, Value, json};
+use sinew_codegen::Model;
+
+pub fn run(model: &Model) -> i32 {
+    let evaluator = model.evaluator();
+    let stdin = std::io::stdin().lock();
+    let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
+    let mut failed = false;
+    for (i, line) in stdin.lines().enumerate() {
+        let lineno = i + 1;
+        let line = match line {
+            Ok(l) => l,
+            Err(e) => {
+                eprintln!("sinew: error: cannot read stdin: {e}");
+                return 1;
+            }
+        };
+        if line.trim().is_empty() {
+            continue;
+        }
+        let reply = match eval_line(model, &evaluator, &line) {
+            Ok(v) => v,
+            Err(msg) => {
+                failed = true;
+                json!({ "error": format!("line {lineno}: {msg}"), "line": lineno })
+            }
+        };
+        if writeln!(stdout, "{reply}").is_err() {
+            return 1;
+        }
+    }
+    if stdout.flush().is_err() {
+        return 1;
+    }
+    i32::from(failed)
+}
+
+fn numbers(v: Option<&Value>, what: &str, n: usize) -> Result<Vec<f64>, String> {
+    let Some(v) = v else {
+        return Err(format!("missing \"{what}\" (an array of {n} numbers)"));
+    };
+    let arr = v.as_array().ok_or_else(|| format!("\"{what}\" must be an array of {n} numbers"))?;
+    if arr.len() != n {
+        return Err(format!("\"{what}\" has {} values; the model has {n} coordinates", arr.len()));
+    }
+    arr.iter()
+        .map(|x| x.as_f64().ok_or_else(|| format!("\"{what}\" holds a non-number: {x}")))
+        .collect()
+}
+
+fn eval_line(model: &Model, ev: &sinew_codegen::model::ModelEvaluator, line: &str) -> Result<Value, String> {
+    let v: Value = serde_json::from_str(line).map_err(|e| format!("invalid JSON: {e}"))?;
+    let obj = v.as_object().ok_or("expected a JSON object {\"q\":[…], \"qd\":[…], \"params\":{…}}")?;
+    for key in obj.keys() {
+        if !["q", "qd", "params"].contains(&key.as_str()) {
+            return Err(format!("unknown key \"{key}\" (expected q, qd, params)"));
+        }
+    }
+    let n = model.nq();
+    let q = numbers(obj.get("q"), "q", n)?;
+    let qd = numbers(obj.get("qd"), "qd", n)?;
+    let mut params = model.default_params();
+    if let Some(p) = obj.get("params") {
+        let p = p.as_object().ok_or("\"params\" must be an object of name: number")?;
+        for (name, val) in p {
+            let i = model.parameter_index(name).ok_or_else(|| {
+                let known: Vec<&str> = model.parameters.iter().map(|p| p.name.as_str()).collect();
+                format!("unknown parameter \"{name}\" (the model has {})", known.join(", "))
+            })?;
+            params[i] = val.as_f64().ok_or_else(|| format!("parameter \"{name}\" must be a number"))?;
+        }
+    }
+    let e = ev.evaluate(&params, &q, &qd).map_err(|e| e.to_string())?;
+    let m: Vec<Value> = e.mass_matrix.chunks(n).map(|r| json!(r)).collect();
+    let mut outputs = Map::new();
+    for (o, y) in model.outputs.iter().zip(&e.outputs) {
+        if !y.is_finite() {
+            return Err(format!("output {} is not finite at this state", o.name));
+        }
+        outputs.insert(o.name.clone(), json!(y));
+    }
+    for (what, x) in [("T", e.kinetic_energy), ("V", e.potential_energy)] {
+        if !x.is_finite() {
+            return Err(format!("{what} is not finite at this state"));
+        }
+    }
+    Ok(json!({ "M": m, "f": e.forcing, "qdd": e.qdd, "T": e.kinetic_energy, "V": e.potential_energy, "outputs": outputs }))
+}

@@ -1,0 +1,58 @@
+//! Subcommands of the `sinew` CLI. Each returns the process exit status:
+//! 0 on success, 1 when some input failed, 2 for a bad model or usage.
+
+mod eval;
+mod show;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "sinew", version, about = "Equations of motion for musculoskeletal models, as fast code")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print a model's coordinates, parameters, energies, outputs, M and f.
+    Show {
+        /// The model file (a Rust function in sinew's model language).
+        model: String,
+        /// Print LaTeX instead of SymPy's notation.
+        #[arg(long)]
+        latex: bool,
+    },
+    /// Evaluate M, f, q̈, T, V and the outputs for JSON lines read on stdin:
+    /// {"q":[…], "qd":[…], "params":{"R":1.2}}
+    Eval {
+        /// The model file.
+        model: String,
+    },
+}
+
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match cli.command {
+        Command::Show { model, latex } => with_model(&model, |m| show::run(m, latex)),
+        Command::Eval { model } => with_model(&model, eval::run),
+    }
+}
+
+/// Loads the model, printing its diagnostic and returning 2 if it is bad.
+fn with_model(path: &str, f: impl FnOnce(&sinew_codegen::Model) -> i32) -> i32 {
+    match sinew_codegen::parse_model_file(path) {
+        Ok(m) => f(&m),
+        Err(e) => {
+            eprintln!("{e}");
+            2
+        }
+    }
+}

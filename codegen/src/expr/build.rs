@@ -1,0 +1,473 @@
+//! Canonicalizing constructors.
+//!
+//! The rules are SymPy's automatic ones, no more: flatten nested sums and
+//! products, fold numbers, collect `c1·x + c2·x → (c1+c2)·x` and
+//! `x^a · x^b → x^(a+b)`, drop identities (`x+0`, `x·1`, `x^1`), distribute
+//! integer powers over products, and order operands by id. Anything that
+//! would need a choice (expanding, factoring, trigonometric identities) is
+//! left alone, so construction stays linear in the operand count.
+
+use std::collections::HashMap;
+
+use super::{Arena, ExprId, Func, Node, Num, Rational, Symbol};
+
+/// Turns an f64 into an exact rational when it is one with a small
+/// power-of-two denominator (`0.5`, `1.25`, `3.0`): exact, and it lets
+/// `0.5*x + 0.5*x` collect to `x`.
+fn dyadic(x: f64) -> Option<Rational> {
+    if !x.is_finite() {
+        return None;
+    }
+    let mut scaled = x;
+    let mut den: i64 = 1;
+    for _ in 0..=20 {
+        if scaled.fract() == 0.0 && scaled.abs() < 9.0e15 {
+            return Rational::new(scaled as i128, den as i128);
+        }
+        scaled *= 2.0;
+        den *= 2;
+    }
+    None
+}
+
+impl Arena {
+    pub fn num(&mut self, n: Num) -> ExprId {
+        match n {
+            Num::Rat(r) => self.intern(Node::Rat(r)),
+            Num::Float(x) => self.float(x),
+        }
+    }
+
+    pub fn int(&mut self, n: i64) -> ExprId {
+        self.intern(Node::Rat(Rational::integer(n)))
+    }
+
+    pub fn rational(&mut self, r: Rational) -> ExprId {
+        self.intern(Node::Rat(r))
+    }
+
+    pub fn zero(&mut self) -> ExprId {
+        self.int(0)
+    }
+
+    pub fn one(&mut self) -> ExprId {
+        self.int(1)
+    }
+
+    pub fn undefined(&mut self) -> ExprId {
+        self.intern(Node::Undefined)
+    }
+
+    /// A float constant; NaN and infinities are undefined.
+    pub fn float(&mut self, x: f64) -> ExprId {
+        if !x.is_finite() {
+            return self.undefined();
+        }
+        match dyadic(x) {
+            Some(r) => self.rational(r),
+            None => self.intern(Node::Float(x.to_bits())),
+        }
+    }
+
+    pub fn sym(&mut self, s: Symbol) -> ExprId {
+        self.intern(Node::Sym(s))
+    }
+
+    pub fn add2(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        self.add(&[a, b])
+    }
+
+    pub fn sub(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let nb = self.neg(b);
+        self.add(&[a, nb])
+    }
+
+    pub fn neg(&mut self, a: ExprId) -> ExprId {
+        let m1 = self.int(-1);
+        self.mul(&[m1, a])
+    }
+
+    pub fn mul2(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        self.mul(&[a, b])
+    }
+
+    pub fn div(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let m1 = self.int(-1);
+        let rb = self.pow(b, m1);
+        self.mul(&[a, rb])
+    }
+
+    pub fn recip(&mut self, a: ExprId) -> ExprId {
+        let m1 = self.int(-1);
+        self.pow(a, m1)
+    }
+
+    pub fn powi(&mut self, a: ExprId, n: i64) -> ExprId {
+        let e = self.int(n);
+        self.pow(a, e)
+    }
+
+    pub fn sqrt(&mut self, a: ExprId) -> ExprId {
+        let h = self.rational(Rational::HALF);
+        self.pow(a, h)
+    }
+
+    /// Splits a term into its numeric coefficient and the rest.
+    fn split_coeff(&mut self, t: ExprId) -> (Num, ExprId) {
+        if let Node::Mul(fs) = self.node(t)
+            && let Some(c) = self.as_num(fs[0])
+        {
+            let rest: Vec<ExprId> = fs[1..].to_vec();
+            let rest = if rest.len() == 1 {
+                rest[0]
+            } else {
+                self.intern(Node::Mul(rest.into_boxed_slice()))
+            };
+            return (c, rest);
+        }
+        (Num::Rat(Rational::ONE), t)
+    }
+
+    /// `c · rest` for a canonical `rest` without a coefficient.
+    fn with_coeff(&mut self, c: Num, rest: ExprId) -> ExprId {
+        if c.is_one() {
+            return rest;
+        }
+        if c.is_zero() {
+            return self.zero();
+        }
+        let cid = self.num(c);
+        let mut fs = vec![cid];
+        match self.node(rest) {
+            Node::Mul(xs) => fs.extend_from_slice(xs),
+            _ => fs.push(rest),
+        }
+        self.intern(Node::Mul(fs.into_boxed_slice()))
+    }
+
+    /// An n-ary sum in canonical form.
+    pub fn add(&mut self, terms: &[ExprId]) -> ExprId {
+        let mut constant = Num::Rat(Rational::ZERO);
+        let mut order: Vec<ExprId> = Vec::new();
+        let mut coeffs: HashMap<ExprId, Num> = HashMap::new();
+        let mut stack: Vec<ExprId> = terms.iter().rev().copied().collect();
+        while let Some(t) = stack.pop() {
+            match self.node(t) {
+                Node::Undefined => return t,
+                Node::Rat(_) | Node::Float(_) => {
+                    constant = constant.add(self.as_num(t).unwrap_or(Num::Rat(Rational::ZERO)))
+                }
+                Node::Add(xs) => stack.extend(xs.iter().rev().copied()),
+                _ => {
+                    let (c, rest) = self.split_coeff(t);
+                    match coeffs.get_mut(&rest) {
+                        Some(acc) => *acc = acc.add(c),
+                        None => {
+                            coeffs.insert(rest, c);
+                            order.push(rest);
+                        }
+                    }
+                }
+            }
+        }
+        order.sort_unstable();
+        let mut out = Vec::with_capacity(order.len() + 1);
+        for rest in order {
+            let c = coeffs[&rest];
+            if !c.is_zero() {
+                out.push(self.with_coeff(c, rest));
+            }
+        }
+        if !constant.is_zero() {
+            let c = self.num(constant);
+            out.insert(0, c);
+        }
+        match out.len() {
+            0 => self.zero(),
+            1 => out[0],
+            _ => self.intern(Node::Add(out.into_boxed_slice())),
+        }
+    }
+
+    /// An n-ary product in canonical form.
+    pub fn mul(&mut self, factors: &[ExprId]) -> ExprId {
+        let mut coeff = Num::Rat(Rational::ONE);
+        let mut order: Vec<ExprId> = Vec::new();
+        let mut exps: HashMap<ExprId, Vec<ExprId>> = HashMap::new();
+        let one = self.one();
+        let mut stack: Vec<ExprId> = factors.iter().rev().copied().collect();
+        let mut has_zero = false;
+        while let Some(f) = stack.pop() {
+            match self.node(f).clone() {
+                Node::Undefined => return f,
+                Node::Rat(_) | Node::Float(_) => {
+                    let n = self.as_num(f).unwrap_or(Num::Rat(Rational::ONE));
+                    has_zero |= n.is_zero();
+                    coeff = coeff.mul(n);
+                }
+                Node::Mul(xs) => stack.extend(xs.iter().rev().copied()),
+                node => {
+                    let (b, e) = match node {
+                        Node::Pow(b, e) => (b, e),
+                        _ => (f, one),
+                    };
+                    match exps.get_mut(&b) {
+                        Some(v) => v.push(e),
+                        None => {
+                            exps.insert(b, vec![e]);
+                            order.push(b);
+                        }
+                    }
+                }
+            }
+        }
+        if has_zero {
+            return self.zero();
+        }
+        let mut out: Vec<ExprId> = Vec::with_capacity(order.len());
+        for b in order {
+            let es = exps.remove(&b).unwrap_or_default();
+            let e = if es.len() == 1 { es[0] } else { self.add(&es) };
+            let p = self.pow(b, e);
+            match self.node(p).clone() {
+                Node::Undefined => return p,
+                Node::Rat(_) | Node::Float(_) => {
+                    coeff = coeff.mul(self.as_num(p).unwrap_or(Num::Rat(Rational::ONE)))
+                }
+                Node::Mul(xs) => {
+                    for x in xs.iter() {
+                        match self.as_num(*x) {
+                            Some(n) => coeff = coeff.mul(n),
+                            None => out.push(*x),
+                        }
+                    }
+                }
+                _ => out.push(p),
+            }
+        }
+        if coeff.is_zero() {
+            return self.zero();
+        }
+        out.sort_unstable();
+        if out.is_empty() {
+            return self.num(coeff);
+        }
+        if coeff.is_one() && out.len() == 1 {
+            return out[0];
+        }
+        if !coeff.is_one() {
+            let c = self.num(coeff);
+            out.insert(0, c);
+        }
+        self.intern(Node::Mul(out.into_boxed_slice()))
+    }
+
+    /// `base ** exponent` in canonical form.
+    pub fn pow(&mut self, b: ExprId, e: ExprId) -> ExprId {
+        if self.is_undefined(b) {
+            return b;
+        }
+        if self.is_undefined(e) {
+            return e;
+        }
+        let bn = self.as_num(b);
+        let en = self.as_num(e);
+        if let Some(en) = en {
+            if en.is_zero() {
+                return self.one();
+            }
+            if en.is_one() {
+                return b;
+            }
+        }
+        if let Some(bn) = bn {
+            if bn.is_one() {
+                return self.one();
+            }
+            if bn.is_zero() {
+                return match en {
+                    Some(en) if en.is_negative() => self.undefined(),
+                    Some(_) => self.zero(),
+                    None => self.intern(Node::Pow(b, e)),
+                };
+            }
+            if let Some(en) = en {
+                return self.numeric_pow(bn, en, b, e);
+            }
+        }
+        let e_int = match en {
+            Some(Num::Rat(r)) if r.is_integer() => Some(r),
+            _ => None,
+        };
+        match self.node(b).clone() {
+            Node::Pow(inner, a) if e_int.is_some() => {
+                let ne = self.mul2(a, e);
+                self.pow(inner, ne)
+            }
+            Node::Mul(fs) if e_int.is_some() => {
+                let parts: Vec<ExprId> = fs.iter().map(|&f| self.pow(f, e)).collect();
+                self.mul(&parts)
+            }
+            _ => self.intern(Node::Pow(b, e)),
+        }
+    }
+
+    fn numeric_pow(&mut self, bn: Num, en: Num, b: ExprId, e: ExprId) -> ExprId {
+        if let (Num::Rat(br), Num::Rat(er)) = (bn, en) {
+            if er.is_integer() {
+                if let Some(r) = br.powi(er.numer()) {
+                    return self.rational(r);
+                }
+                return self.float(br.to_f64().powf(er.to_f64()));
+            }
+            if br.is_negative() {
+                // Real-valued engine: a negative base has no real fractional power.
+                return self.undefined();
+            }
+            if let Some(root) = br.root(er.denom())
+                && let Some(r) = root.powi(er.numer())
+            {
+                return self.rational(r);
+            }
+            // Keep irrational constants such as sqrt(2) exact.
+            return self.intern(Node::Pow(b, e));
+        }
+        let x = bn.to_f64().powf(en.to_f64());
+        self.float(x)
+    }
+
+    /// An elementary function, folded when its argument is a number.
+    pub fn func(&mut self, f: Func, a: ExprId) -> ExprId {
+        if self.is_undefined(a) {
+            return a;
+        }
+        if let Some(n) = self.as_num(a) {
+            let x = n.to_f64();
+            let exact_zero = n.is_zero();
+            match f {
+                Func::Sin | Func::Tan | Func::Asin | Func::Atan if exact_zero => return a,
+                Func::Cos | Func::Exp if exact_zero => return self.one(),
+                Func::Ln if n.is_one() => return self.zero(),
+                Func::Acos if n.is_one() => return self.zero(),
+                Func::Abs => {
+                    return match n {
+                        Num::Rat(r) if r.is_negative() => self.rational(r.neg()),
+                        _ if x < 0.0 => self.float(-x),
+                        _ => a,
+                    };
+                }
+                _ => {}
+            }
+            let y = f.apply(x);
+            if !y.is_finite() || (matches!(f, Func::Ln) && x <= 0.0) {
+                return self.undefined();
+            }
+            if matches!(n, Num::Float(_)) {
+                return self.float(y);
+            }
+            // An exact argument stays symbolic (sin(1)); it is a constant the
+            // optimizer folds, and printing keeps it readable.
+        }
+        match (f, self.node(a).clone()) {
+            (Func::Abs, Node::Func(Func::Abs, _)) => a,
+            _ => self.intern(Node::Func(f, a)),
+        }
+    }
+
+    pub fn atan2(&mut self, y: ExprId, x: ExprId) -> ExprId {
+        if self.is_undefined(y) {
+            return y;
+        }
+        if self.is_undefined(x) {
+            return x;
+        }
+        if let (Some(yn), Some(xn)) = (self.as_num(y), self.as_num(x)) {
+            if yn.is_zero() && !xn.is_negative() && !xn.is_zero() {
+                return self.zero();
+            }
+            return self.float(yn.to_f64().atan2(xn.to_f64()));
+        }
+        self.intern(Node::Atan2(y, x))
+    }
+
+    /// Piecewise `if cond > 0 { then } else { otherwise }`.
+    pub fn select(&mut self, cond: ExprId, then: ExprId, otherwise: ExprId) -> ExprId {
+        for x in [cond, then, otherwise] {
+            if self.is_undefined(x) {
+                return x;
+            }
+        }
+        if then == otherwise {
+            return then;
+        }
+        if let Some(c) = self.as_num(cond) {
+            return if c.to_f64() > 0.0 { then } else { otherwise };
+        }
+        self.intern(Node::Select(cond, then, otherwise))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn like_terms_and_factors_collect() {
+        let mut a = Arena::new();
+        let x = a.new_param("x");
+        let y = a.new_param("y");
+        let xx = a.add2(x, x);
+        let two = a.int(2);
+        let two_x = a.mul2(two, x);
+        assert_eq!(xx, two_x);
+        let sq = a.mul2(x, x);
+        assert_eq!(sq, a.powi(x, 2));
+        let z = a.sub(x, x);
+        assert!(a.is_zero(z));
+        let xy = a.mul2(x, y);
+        let yx = a.mul2(y, x);
+        assert_eq!(xy, yx);
+        let s = a.sqrt(x);
+        let s2 = a.mul2(s, s);
+        assert_eq!(s2, x);
+        let q = a.div(x, x);
+        assert_eq!(q, a.one());
+    }
+
+    #[test]
+    fn half_float_is_exact() {
+        let mut a = Arena::new();
+        let x = a.new_param("x");
+        let h = a.float(0.5);
+        let hx = a.mul2(h, x);
+        let sum = a.add2(hx, hx);
+        assert_eq!(sum, x);
+    }
+
+    #[test]
+    fn literal_division_by_zero_is_undefined() {
+        let mut a = Arena::new();
+        let x = a.new_param("x");
+        let z = a.zero();
+        let d = a.div(x, z);
+        assert!(a.is_undefined(d));
+        let m = a.int(-1);
+        let s = a.sqrt(m);
+        assert!(a.is_undefined(s));
+        let two = a.int(2);
+        let ac = a.func(Func::Acos, two);
+        assert!(a.is_undefined(ac));
+    }
+
+    #[test]
+    fn integer_powers_distribute_over_products() {
+        let mut a = Arena::new();
+        let x = a.new_param("x");
+        let y = a.new_param("y");
+        let xy = a.mul2(x, y);
+        let p = a.powi(xy, 2);
+        let x2 = a.powi(x, 2);
+        let y2 = a.powi(y, 2);
+        assert_eq!(p, a.mul2(x2, y2));
+    }
+}

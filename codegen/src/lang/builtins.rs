@@ -1,0 +1,584 @@
+//! The functions and methods of the model language.
+//!
+//! Names follow SymPy mechanics where it has one (`orient_axis`, `pos_from`,
+//! `WrappingSphere`, `geodesic_length`), and Rust's f64 methods for math
+//! (`x.powi(2)`, `x.sqrt()`), so both kinds of reader recognise them.
+
+use proc_macro2::Span;
+use syn::spanned::Spanned;
+
+use super::interp::{Interp, R, path_str, snippet, suggest};
+use super::value::{CondKind, Value};
+use crate::expr::{ExprId, Func, Symbol};
+use crate::mechanics::{FrameId, PointId, RigidBody, Vector, wrapping::Geometry};
+use crate::model::Output;
+
+const FUNCTIONS: &[&str] = &[
+    "coordinate", "parameter", "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "exp", "ln", "log", "sqrt", "abs",
+    "piecewise", "dot", "cross", "inertia", "particle", "rigid_body", "kinetic_energy", "potential_energy", "gravity",
+    "force", "torque", "linear_damper", "linear_spring", "generalized_force", "constraint", "output",
+    "ReferenceFrame::inertial", "Point::fixed", "Point::new", "WrappingSphere::new", "WrappingCylinder::new",
+];
+
+/// An evaluated argument with its span.
+pub(super) struct Arg {
+    pub value: Value,
+    pub span: Span,
+    pub expr: syn::Expr,
+}
+
+fn unary_func(name: &str) -> Option<Func> {
+    Some(match name {
+        "sin" => Func::Sin,
+        "cos" => Func::Cos,
+        "tan" => Func::Tan,
+        "asin" => Func::Asin,
+        "acos" => Func::Acos,
+        "atan" => Func::Atan,
+        "exp" => Func::Exp,
+        "ln" | "log" => Func::Ln,
+        "abs" => Func::Abs,
+        _ => return None,
+    })
+}
+
+impl Interp<'_> {
+    fn args<'b>(&mut self, args: impl Iterator<Item = &'b syn::Expr>) -> R<Vec<Arg>> {
+        let mut out = Vec::new();
+        for a in args {
+            let value = self.expr(a)?;
+            out.push(Arg { value, span: a.span(), expr: a.clone() });
+        }
+        Ok(out)
+    }
+
+    fn arity(&self, name: &str, args: &[Arg], expected: &[usize], sig: &str, span: Span) -> R<()> {
+        if expected.contains(&args.len()) {
+            return Ok(());
+        }
+        Err(self.err(span, format!("`{name}` takes {sig}, got {} argument{}", args.len(), if args.len() == 1 { "" } else { "s" })))
+    }
+
+    fn kind_err(&self, a: &Arg, expected: &str) -> crate::error::Diagnostic {
+        let mut msg = format!("expected {expected}, found {} `{}`", a.value.kind(), snippet(&a.expr));
+        if expected.contains("vector") && matches!(a.value, Value::Triple(_)) {
+            msg.push_str("; give the components a frame with `N.vector([x, y, z])`");
+        }
+        if expected.contains("scalar") && matches!(a.value, Value::Vector(_)) {
+            msg.push_str("; a vector cannot stand where a scalar belongs");
+        }
+        self.err(a.span, msg)
+    }
+
+    pub(super) fn scalar(&self, a: &Arg) -> R<ExprId> {
+        match a.value {
+            Value::Scalar(x) => Ok(x),
+            _ => Err(self.kind_err(a, "a scalar")),
+        }
+    }
+
+    fn vector(&self, a: &Arg) -> R<Vector> {
+        match &a.value {
+            Value::Vector(v) => Ok(v.clone()),
+            _ => Err(self.kind_err(a, "a vector")),
+        }
+    }
+
+    fn frame(&self, a: &Arg) -> R<FrameId> {
+        match a.value {
+            Value::Frame(f) => Ok(f),
+            _ => Err(self.kind_err(a, "a reference frame")),
+        }
+    }
+
+    fn point(&self, a: &Arg) -> R<PointId> {
+        match a.value {
+            Value::Point(p) => Ok(p),
+            _ => Err(self.kind_err(a, "a point")),
+        }
+    }
+
+    fn coord_index(&self, a: &Arg) -> R<u32> {
+        if let Value::Scalar(x) = a.value
+            && let crate::expr::Node::Sym(Symbol::Coord(i)) = self.mech.arena.node(x)
+        {
+            return Ok(*i);
+        }
+        Err(self.kind_err(a, "a generalized coordinate"))
+    }
+
+    fn done(&self, v: Value, span: Span) -> R<Value> {
+        self.check_defined(&v, span)?;
+        Ok(v)
+    }
+
+    pub(super) fn call(&mut self, c: &syn::ExprCall) -> R<Value> {
+        let syn::Expr::Path(p) = &*c.func else {
+            return Err(self.err(c.func.span(), "expected a function name before `(`".into()));
+        };
+        let name = path_str(&p.path);
+        let span = p.span();
+        let args = self.args(c.args.iter())?;
+        let v = self.call_named(&name, span, &args)?;
+        self.done(v, c.span())
+    }
+
+    fn call_named(&mut self, name: &str, span: Span, args: &[Arg]) -> R<Value> {
+        if let Some(f) = unary_func(name) {
+            self.arity(name, args, &[1], "one scalar", span)?;
+            let x = self.scalar(&args[0])?;
+            return Ok(Value::Scalar(self.func_scalar(f, x)));
+        }
+        fn a<'x>(s: &'x mut Interp<'_>) -> &'x mut crate::expr::Arena {
+            &mut s.mech.arena
+        }
+        Ok(match name {
+            "coordinate" | "parameter" => {
+                return Err(self.err(span, format!("`{name}(…)` must be the whole value of a `let`, which names it: `let x = {name}(…);`")));
+            }
+            "sqrt" => {
+                self.arity(name, args, &[1], "one scalar", span)?;
+                let x = self.scalar(&args[0])?;
+                Value::Scalar(a(self).sqrt(x))
+            }
+            "atan2" => {
+                self.arity(name, args, &[2], "two scalars (y, x)", span)?;
+                let (y, x) = (self.scalar(&args[0])?, self.scalar(&args[1])?);
+                Value::Scalar(a(self).atan2(y, x))
+            }
+            "piecewise" => {
+                self.arity(name, args, &[3], "(condition, value if true, value if false)", span)?;
+                let Value::Condition(c, kind) = args[0].value else {
+                    return Err(self.kind_err(&args[0], "a condition such as `x > 0`"));
+                };
+                if kind == CondKind::Zero {
+                    return Err(self.err(args[0].span, "`piecewise` needs a `<`, `>`, `<=` or `>=` condition".into()));
+                }
+                let (t, f) = (self.scalar(&args[1])?, self.scalar(&args[2])?);
+                Value::Scalar(a(self).select(c, t, f))
+            }
+            "dot" => {
+                self.arity(name, args, &[2], "two vectors", span)?;
+                let (x, y) = (self.vector(&args[0])?, self.vector(&args[1])?);
+                Value::Scalar(self.mech.dot(&x, &y))
+            }
+            "cross" => {
+                self.arity(name, args, &[2], "two vectors", span)?;
+                let (x, y) = (self.vector(&args[0])?, self.vector(&args[1])?);
+                Value::Vector(self.mech.cross(&x, &y))
+            }
+            "inertia" => {
+                self.arity(name, args, &[4, 7], "(frame, ixx, iyy, izz) or (frame, ixx, iyy, izz, ixy, iyz, izx)", span)?;
+                let f = self.frame(&args[0])?;
+                let mut s = Vec::new();
+                for x in &args[1..] {
+                    s.push(self.scalar(x)?);
+                }
+                let z = a(self).zero();
+                let (ixy, iyz, izx) = if s.len() == 6 { (s[3], s[4], s[5]) } else { (z, z, z) };
+                Value::Inertia(f, [[s[0], ixy, izx], [ixy, s[1], iyz], [izx, iyz, s[2]]])
+            }
+            "particle" => {
+                self.arity(name, args, &[2], "(point, mass)", span)?;
+                let p = self.point(&args[0])?;
+                let m = self.scalar(&args[1])?;
+                self.particles.push((p, m, span));
+                Value::Unit
+            }
+            "rigid_body" => {
+                self.arity(name, args, &[4], "(mass centre, frame, mass, inertia(frame, …))", span)?;
+                let center = self.point(&args[0])?;
+                let frame = self.frame(&args[1])?;
+                let mass = self.scalar(&args[2])?;
+                let Value::Inertia(iframe, m) = args[3].value else {
+                    return Err(self.kind_err(&args[3], "an inertia such as `inertia(B, Ixx, Iyy, Izz)`"));
+                };
+                // The inertia is about the centre; re-express it in the body frame.
+                let inertia = if iframe == frame {
+                    m
+                } else {
+                    self.mech.inertia_in(&m, iframe, frame)
+                };
+                self.bodies.push((RigidBody { mass, center, frame, inertia }, span));
+                Value::Unit
+            }
+            "kinetic_energy" | "potential_energy" => {
+                self.arity(name, args, &[1], "one scalar", span)?;
+                let e = self.scalar(&args[0])?;
+                if name == "kinetic_energy" { self.kinetic.push(e) } else { self.potential.push(e) }
+                Value::Unit
+            }
+            "gravity" => {
+                self.arity(name, args, &[1], "one vector (the acceleration of gravity, e.g. `-g * N.y`)", span)?;
+                let g = self.vector(&args[0])?;
+                if self.gravity.is_some() {
+                    return Err(self.err(span, "gravity is already set; give one field".into()));
+                }
+                self.gravity = Some((g, span));
+                Value::Unit
+            }
+            "force" => {
+                self.arity(name, args, &[2], "(point, force vector)", span)?;
+                let p = self.point(&args[0])?;
+                let f = self.vector(&args[1])?;
+                self.forces.push((p, f, span));
+                Value::Unit
+            }
+            "torque" => {
+                self.arity(name, args, &[2], "(frame, torque vector)", span)?;
+                let f = self.frame(&args[0])?;
+                let t = self.vector(&args[1])?;
+                self.torques.push((f, t, span));
+                Value::Unit
+            }
+            "linear_damper" => {
+                self.arity(name, args, &[2], "(damping, length): a force −c·L̇ along the length L", span)?;
+                let c = self.scalar(&args[0])?;
+                let l = self.scalar(&args[1])?;
+                self.dampers.push((c, l));
+                Value::Unit
+            }
+            "linear_spring" => {
+                self.arity(name, args, &[3], "(stiffness, length, rest length)", span)?;
+                let (k, l, l0) = (self.scalar(&args[0])?, self.scalar(&args[1])?, self.scalar(&args[2])?);
+                let ar = a(self);
+                let d = ar.sub(l, l0);
+                let d2 = ar.powi(d, 2);
+                let h = ar.rational(crate::expr::Rational::HALF);
+                let v = ar.mul(&[h, k, d2]);
+                self.potential.push(v);
+                Value::Unit
+            }
+            "generalized_force" => {
+                self.arity(name, args, &[2], "(coordinate, force)", span)?;
+                let i = self.coord_index(&args[0])?;
+                let f = self.scalar(&args[1])?;
+                self.direct_forces.push((i, f));
+                Value::Unit
+            }
+            "constraint" => {
+                self.arity(name, args, &[1], "one condition such as `R > 0`", span)?;
+                let Value::Condition(e, kind) = args[0].value else {
+                    return Err(self.kind_err(&args[0], "a condition such as `R > 0`"));
+                };
+                if !self.mech.arena.is_parameter_only(e) {
+                    // State-dependent conditions are still checked at every evaluation.
+                }
+                self.constraints.push(crate::model::Constraint {
+                    description: snippet(&args[0].expr),
+                    expr: e,
+                    kind,
+                    scale: None,
+                });
+                Value::Unit
+            }
+            "output" => {
+                self.arity(name, args, &[1, 2], "a named scalar, or (\"name\", scalar)", span)?;
+                let (oname, e, at) = if args.len() == 2 {
+                    let Value::Str(s) = &args[0].value else {
+                        return Err(self.kind_err(&args[0], "a name string"));
+                    };
+                    (s.clone(), self.scalar(&args[1])?, args[0].span)
+                } else {
+                    let syn::Expr::Path(p) = &args[0].expr else {
+                        return Err(self.err(args[0].span, "an output needs a name: bind it with `let` first, or write `output(\"name\", expr)`".into()));
+                    };
+                    (path_str(&p.path), self.scalar(&args[0])?, args[0].span)
+                };
+                if !is_identifier(&oname) {
+                    return Err(self.err(at, format!("output name `{oname}` must be an identifier")));
+                }
+                if self.outputs.iter().any(|o| o.name == oname) {
+                    return Err(self.err(at, format!("output `{oname}` is declared twice")));
+                }
+                if self.mech.arena.has_accel(e) {
+                    return Err(self.err(at, "an output may not depend on accelerations".into()));
+                }
+                self.outputs.push(Output { name: oname, expr: e });
+                Value::Unit
+            }
+            "ReferenceFrame::inertial" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                let f = self.mech.new_inertial_frame("").map_err(|e| self.err(span, e.0))?;
+                Value::Frame(f)
+            }
+            "ReferenceFrame::orient_axis" => {
+                self.arity(name, args, &[3], "(parent frame, axis vector, angle)", span)?;
+                let parent = self.frame(&args[0])?;
+                return self.orient_axis(parent, &args[1], &args[2], span);
+            }
+            "Point::fixed" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                Value::Point(self.mech.new_fixed_point())
+            }
+            "Point::new" => {
+                self.arity(name, args, &[0], "no arguments; place it with `set_pos`", span)?;
+                Value::Point(self.mech.new_free_point())
+            }
+            "WrappingSphere::new" => {
+                self.arity(name, args, &[2], "(radius, centre point)", span)?;
+                let r = self.scalar(&args[0])?;
+                let c = self.point(&args[1])?;
+                self.check_radius(r, args[0].span)?;
+                Value::Geometry(Box::new(Geometry::Sphere { radius: r, center: c }))
+            }
+            "WrappingCylinder::new" => {
+                self.arity(name, args, &[3], "(radius, point on the axis, axis vector)", span)?;
+                let r = self.scalar(&args[0])?;
+                let c = self.point(&args[1])?;
+                let axis = self.vector(&args[2])?;
+                self.check_radius(r, args[0].span)?;
+                if !axis.components().all(|x| self.mech.arena.is_parameter_only(x)) {
+                    return Err(self.err(args[2].span, "the cylinder's axis must be fixed (parameters only)".into()));
+                }
+                let g = self.mech.new_cylinder(r, c, &axis).map_err(|e| self.err(args[2].span, e.0))?;
+                Value::Geometry(Box::new(g))
+            }
+            other => {
+                let mut msg = format!("unknown function `{other}`");
+                if let Some(s) = suggest(other, FUNCTIONS.iter().copied()) {
+                    msg.push_str(&format!("; did you mean `{s}`?"));
+                }
+                return Err(self.err(span, msg));
+            }
+        })
+    }
+
+    /// SymPy requires a wrapping radius that is a constant: parameters only.
+    fn check_radius(&self, r: ExprId, span: Span) -> R<()> {
+        if !self.mech.arena.is_parameter_only(r) {
+            return Err(self.err(span, "a wrapping radius must be constant (parameters only)".into()));
+        }
+        if let Some(n) = self.mech.arena.as_num(r)
+            && n.to_f64() <= 0.0
+        {
+            return Err(self.err(span, "a wrapping radius must be positive".into()));
+        }
+        Ok(())
+    }
+
+    fn orient_axis(&mut self, parent: FrameId, axis: &Arg, angle: &Arg, span: Span) -> R<Value> {
+        let ax = self.vector(axis)?;
+        let th = self.scalar(angle)?;
+        let f = self.mech.orient_axis(parent, &ax, th).map_err(|e| self.err(axis.span, e.0))?;
+        let _ = span;
+        Ok(Value::Frame(f))
+    }
+
+    pub(super) fn method_call(&mut self, m: &syn::ExprMethodCall) -> R<Value> {
+        let recv = self.expr(&m.receiver)?;
+        let name = m.method.to_string();
+        let span = m.method.span();
+        let args = self.args(m.args.iter())?;
+        let v = match recv {
+            Value::Scalar(x) => self.scalar_method(x, &name, span, &args)?,
+            Value::Vector(v) => self.vector_method(v, &name, span, &args)?,
+            Value::Frame(f) => self.frame_method(f, &name, span, &args)?,
+            Value::Point(p) => self.point_method(p, &name, span, &args)?,
+            Value::Geometry(g) => self.geometry_method(&g, &name, span, &args)?,
+            other => return Err(self.err(span, format!("no method `{name}` on {}", other.kind()))),
+        };
+        self.done(v, m.span())
+    }
+
+    fn no_method(&self, on: &str, name: &str, span: Span, known: &[&str]) -> crate::error::Diagnostic {
+        let mut msg = format!("no method `{name}` on {on}");
+        if let Some(s) = suggest(name, known.iter().copied()) {
+            msg.push_str(&format!("; did you mean `{s}`?"));
+        } else {
+            msg.push_str(&format!("; {on} has {}", known.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")));
+        }
+        self.err(span, msg)
+    }
+
+    fn scalar_method(&mut self, x: ExprId, name: &str, span: Span, args: &[Arg]) -> R<Value> {
+        const KNOWN: &[&str] = &["sin", "cos", "tan", "asin", "acos", "atan", "exp", "ln", "abs", "sqrt", "powi", "powf", "pow", "atan2", "dt", "diff"];
+        if let Some(f) = unary_func(name) {
+            self.arity(name, args, &[0], "no arguments", span)?;
+            return Ok(Value::Scalar(self.func_scalar(f, x)));
+        }
+        Ok(Value::Scalar(match name {
+            "sqrt" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                self.mech.arena.sqrt(x)
+            }
+            "powi" | "powf" | "pow" => {
+                self.arity(name, args, &[1], "one exponent", span)?;
+                let e = self.scalar(&args[0])?;
+                if name == "powi" && !self.mech.arena.as_num(e).is_some_and(|n| matches!(n, crate::expr::Num::Rat(r) if r.is_integer())) {
+                    return Err(self.err(args[0].span, "`powi` takes an integer exponent; use `powf` for others".into()));
+                }
+                let r = self.mech.arena.pow(x, e);
+                if self.mech.arena.is_undefined(r) {
+                    return Err(self.err(args[0].span, "this power has no real value (zero to a negative power?)".into()));
+                }
+                r
+            }
+            "atan2" => {
+                self.arity(name, args, &[1], "one scalar (x, as in Rust's `y.atan2(x)`)", span)?;
+                let xx = self.scalar(&args[0])?;
+                self.mech.arena.atan2(x, xx)
+            }
+            "dt" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                self.mech.arena.time_derivative(x)
+            }
+            "diff" => {
+                self.arity(name, args, &[1], "one coordinate", span)?;
+                let i = self.coord_index(&args[0])?;
+                self.mech.arena.diff(x, Symbol::Coord(i))
+            }
+            _ => return Err(self.no_method("a scalar", name, span, KNOWN)),
+        }))
+    }
+
+    fn vector_method(&mut self, v: Vector, name: &str, span: Span, args: &[Arg]) -> R<Value> {
+        const KNOWN: &[&str] = &["dot", "cross", "magnitude", "norm", "normalize", "express", "dt", "diff"];
+        Ok(match name {
+            "dot" => {
+                self.arity(name, args, &[1], "one vector", span)?;
+                let w = self.vector(&args[0])?;
+                Value::Scalar(self.mech.dot(&v, &w))
+            }
+            "cross" => {
+                self.arity(name, args, &[1], "one vector", span)?;
+                let w = self.vector(&args[0])?;
+                Value::Vector(self.mech.cross(&v, &w))
+            }
+            "magnitude" | "norm" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                Value::Scalar(self.mech.magnitude(&v))
+            }
+            "normalize" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                Value::Vector(self.mech.normalize(&v).map_err(|e| self.err(span, e.0))?)
+            }
+            "express" => {
+                self.arity(name, args, &[1], "one frame", span)?;
+                let f = self.frame(&args[0])?;
+                let c = self.mech.express(&v, f);
+                Value::Vector(self.mech.vector_in(f, c))
+            }
+            "dt" => {
+                self.arity(name, args, &[1], "the frame to differentiate in", span)?;
+                let f = self.frame(&args[0])?;
+                Value::Vector(self.mech.dt(&v, f))
+            }
+            "diff" => {
+                self.arity(name, args, &[1, 2], "(coordinate) or (coordinate, frame)", span)?;
+                let i = self.coord_index(&args[0])?;
+                let mut w = v;
+                if let Some(fa) = args.get(1) {
+                    let f = self.frame(fa)?;
+                    let c = self.mech.express(&w, f);
+                    w = Vector::in_frame(f, c);
+                }
+                Value::Vector(self.mech.partial(&w, Symbol::Coord(i)))
+            }
+            _ => return Err(self.no_method("a vector", name, span, KNOWN)),
+        })
+    }
+
+    fn frame_method(&mut self, f: FrameId, name: &str, span: Span, args: &[Arg]) -> R<Value> {
+        const KNOWN: &[&str] = &["orient_axis", "orient_body_fixed", "ang_vel_in", "vector", "x", "y", "z"];
+        Ok(match name {
+            "orient_axis" => {
+                self.arity(name, args, &[2], "(axis vector, angle)", span)?;
+                return self.orient_axis(f, &args[0], &args[1], span);
+            }
+            "orient_body_fixed" => {
+                self.arity(name, args, &[2], "((angle1, angle2, angle3), \"XYZ\")", span)?;
+                let Value::Triple(angles) = args[0].value else {
+                    return Err(self.kind_err(&args[0], "three angles `(a, b, c)`"));
+                };
+                let Value::Str(order) = &args[1].value else {
+                    return Err(self.kind_err(&args[1], "a rotation order such as \"XYZ\""));
+                };
+                let g = self.mech.orient_body_fixed(f, angles, order).map_err(|e| self.err(args[1].span, e.0))?;
+                Value::Frame(g)
+            }
+            "ang_vel_in" => {
+                self.arity(name, args, &[1], "one frame", span)?;
+                let g = self.frame(&args[0])?;
+                Value::Vector(self.mech.ang_vel(f, g))
+            }
+            "vector" => {
+                self.arity(name, args, &[1], "components `[x, y, z]`", span)?;
+                let Value::Triple(c) = args[0].value else {
+                    return Err(self.kind_err(&args[0], "three scalar components `[x, y, z]`"));
+                };
+                Value::Vector(self.mech.vector_in(f, c))
+            }
+            "x" | "y" | "z" => {
+                return Err(self.err(span, format!("`{name}` is a unit vector, not a method: write `{}.{name}`", self.mech.frame_name(f))));
+            }
+            _ => return Err(self.no_method("a frame", name, span, KNOWN)),
+        })
+    }
+
+    fn point_method(&mut self, p: PointId, name: &str, span: Span, args: &[Arg]) -> R<Value> {
+        const KNOWN: &[&str] = &["locate", "set_pos", "pos_from", "vel"];
+        Ok(match name {
+            "locate" => {
+                self.arity(name, args, &[1], "one position vector", span)?;
+                let v = self.vector(&args[0])?;
+                Value::Point(self.mech.locate(p, v))
+            }
+            "set_pos" => {
+                self.arity(name, args, &[2], "(other point, position vector from it)", span)?;
+                let from = self.point(&args[0])?;
+                let v = self.vector(&args[1])?;
+                self.mech.set_pos(p, from, v).map_err(|e| self.err(span, e.0))?;
+                Value::Unit
+            }
+            "pos_from" => {
+                self.arity(name, args, &[1], "one point", span)?;
+                let from = self.point(&args[0])?;
+                Value::Vector(self.mech.pos_from(p, from).map_err(|e| self.err(span, e.0))?)
+            }
+            "vel" => {
+                self.arity(name, args, &[1], "the inertial frame", span)?;
+                let f = self.frame(&args[0])?;
+                Value::Vector(self.mech.vel(p, f).map_err(|e| self.err(span, e.0))?)
+            }
+            _ => return Err(self.no_method("a point", name, span, KNOWN)),
+        })
+    }
+
+    fn geometry_method(&mut self, g: &Geometry, name: &str, span: Span, args: &[Arg]) -> R<Value> {
+        const KNOWN: &[&str] = &["point_on_surface", "geodesic_length", "geodesic_end_vectors"];
+        let radius = match g {
+            Geometry::Sphere { radius, .. } | Geometry::Cylinder { radius, .. } => *radius,
+        };
+        Ok(match name {
+            "point_on_surface" => {
+                self.arity(name, args, &[1], "one point", span)?;
+                let p = self.point(&args[0])?;
+                let r = self.mech.surface_residual(g, p).map_err(|e| self.err(args[0].span, e.0))?;
+                Value::Condition(r, CondKind::Zero)
+            }
+            "geodesic_length" | "geodesic_end_vectors" => {
+                self.arity(name, args, &[2], "two points on the surface", span)?;
+                let (p1, p2) = (self.point(&args[0])?, self.point(&args[1])?);
+                for (p, a) in [(p1, &args[0]), (p2, &args[1])] {
+                    let r = self.mech.surface_residual(g, p).map_err(|e| self.err(a.span, e.0))?;
+                    let what = format!("point `{}` of the {}", snippet(&a.expr), g.kind());
+                    self.require_on_surface(r, radius, &what, a.span)?;
+                }
+                if name == "geodesic_length" {
+                    Value::Scalar(self.mech.geodesic_length(g, p1, p2).map_err(|e| self.err(span, e.0))?)
+                } else {
+                    let (a, b) = self.mech.geodesic_end_vectors(g, p1, p2).map_err(|e| self.err(span, e.0))?;
+                    Value::Tuple(vec![Value::Vector(a), Value::Vector(b)])
+                }
+            }
+            _ => return Err(self.no_method(g.kind(), name, span, KNOWN)),
+        })
+    }
+}
+
+fn is_identifier(s: &str) -> bool {
+    let mut cs = s.chars();
+    cs.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_') && cs.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+

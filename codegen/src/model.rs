@@ -1,0 +1,194 @@
+//! A derived model: names, defaults, energies, outputs, constraints and the
+//! equations of motion, all as expressions in one arena.
+
+use crate::expr::{Arena, Evaluator, ExprId, Inputs};
+use crate::lang::CondKind;
+
+#[derive(Clone, Debug)]
+pub struct Coordinate {
+    pub name: String,
+    pub initial_value: f64,
+    pub initial_speed: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Parameter {
+    pub name: String,
+    pub default: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Output {
+    pub name: String,
+    pub expr: ExprId,
+}
+
+/// A condition the model's inputs must satisfy: declared with `constraint`,
+/// or implied by a wrapping point that is on its surface only for some
+/// parameter values.
+#[derive(Clone, Debug)]
+pub struct Constraint {
+    /// What it says, for error messages (`R > 0`, `TA on sphere`).
+    pub description: String,
+    pub expr: ExprId,
+    pub kind: CondKind,
+    /// For `Zero`: the tolerance scale, |expr| ≤ 1e-9·max(1, |scale|).
+    pub scale: Option<ExprId>,
+}
+
+/// The equations of motion of one model.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub name: String,
+    pub file: String,
+    pub arena: Arena,
+    pub coordinates: Vec<Coordinate>,
+    pub parameters: Vec<Parameter>,
+    pub outputs: Vec<Output>,
+    pub constraints: Vec<Constraint>,
+    pub kinetic_energy: ExprId,
+    pub potential_energy: ExprId,
+    pub generalized_forces: Vec<ExprId>,
+    /// n×n, row-major.
+    pub mass_matrix: Vec<ExprId>,
+    pub forcing: Vec<ExprId>,
+}
+
+/// Everything [`Model::evaluate`] computes at one state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Row-major n×n.
+    pub mass_matrix: Vec<f64>,
+    pub forcing: Vec<f64>,
+    pub qdd: Vec<f64>,
+    pub kinetic_energy: f64,
+    pub potential_energy: f64,
+    pub outputs: Vec<f64>,
+}
+
+/// Why a model could not be evaluated at some input.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    #[error("expected {expected} values for {what}, got {got}")]
+    WrongLength { what: &'static str, expected: usize, got: usize },
+    #[error("constraint violated: {0}")]
+    Constraint(String),
+    #[error("the mass matrix is singular at this state")]
+    SingularMassMatrix,
+    #[error("{0} is not finite at this state")]
+    NonFinite(String),
+}
+
+impl Model {
+    pub fn nq(&self) -> usize {
+        self.coordinates.len()
+    }
+
+    pub fn default_params(&self) -> Vec<f64> {
+        self.parameters.iter().map(|p| p.default).collect()
+    }
+
+    pub fn parameter_index(&self, name: &str) -> Option<usize> {
+        self.parameters.iter().position(|p| p.name == name)
+    }
+
+    /// Total count of distinct expression nodes.
+    pub fn node_count(&self) -> usize {
+        self.arena.len()
+    }
+
+    /// A compiled evaluator for repeated numeric evaluation.
+    pub fn evaluator(&self) -> ModelEvaluator {
+        let mut roots = self.mass_matrix.clone();
+        roots.extend(&self.forcing);
+        roots.push(self.kinetic_energy);
+        roots.push(self.potential_energy);
+        roots.extend(self.outputs.iter().map(|o| o.expr));
+        let mut croots = Vec::new();
+        for c in &self.constraints {
+            croots.push(c.expr);
+            croots.push(c.scale.unwrap_or(c.expr));
+        }
+        ModelEvaluator {
+            n: self.nq(),
+            np: self.parameters.len(),
+            ny: self.outputs.len(),
+            main: Evaluator::new(&self.arena, &roots),
+            constraints: Evaluator::new(&self.arena, &croots),
+            constraint_info: self.constraints.iter().map(|c| (c.description.clone(), c.kind)).collect(),
+        }
+    }
+
+    /// Evaluates everything at one state (a convenience over [`Model::evaluator`]).
+    pub fn evaluate(&self, params: &[f64], q: &[f64], qd: &[f64]) -> Result<Evaluation, EvalError> {
+        self.evaluator().evaluate(params, q, qd)
+    }
+}
+
+/// Evaluates a model's M, f, energies and outputs numerically.
+#[derive(Clone, Debug)]
+pub struct ModelEvaluator {
+    n: usize,
+    np: usize,
+    ny: usize,
+    main: Evaluator,
+    constraints: Evaluator,
+    constraint_info: Vec<(String, CondKind)>,
+}
+
+impl ModelEvaluator {
+    pub fn evaluate(&self, params: &[f64], q: &[f64], qd: &[f64]) -> Result<Evaluation, EvalError> {
+        let n = self.n;
+        for (what, expected, got) in [("parameters", self.np, params.len()), ("q", n, q.len()), ("qd", n, qd.len())] {
+            if expected != got {
+                return Err(EvalError::WrongLength { what, expected, got });
+            }
+        }
+        let inputs = Inputs { params, q, qd, qdd: &[] };
+        let cv = self.constraints.eval(&inputs);
+        for (i, (desc, kind)) in self.constraint_info.iter().enumerate() {
+            let (x, scale) = (cv[2 * i], cv[2 * i + 1]);
+            let ok = match kind {
+                CondKind::Positive => x > 0.0,
+                CondKind::NonNegative => x >= 0.0,
+                CondKind::Zero => x.abs() <= 1e-9 * scale.abs().max(1.0),
+            };
+            if !ok {
+                return Err(EvalError::Constraint(desc.clone()));
+            }
+        }
+        let v = self.main.eval(&inputs);
+        let (m, rest) = v.split_at(n * n);
+        let (f, rest) = rest.split_at(n);
+        let (t, vv, outputs) = (rest[0], rest[1], &rest[2..2 + self.ny]);
+        for (what, xs) in [("the mass matrix", m), ("the forcing", f)] {
+            if xs.iter().any(|x| !x.is_finite()) {
+                return Err(EvalError::NonFinite(what.into()));
+            }
+        }
+        let qdd = solve_symmetric(m, f, n).ok_or(EvalError::SingularMassMatrix)?;
+        Ok(Evaluation {
+            mass_matrix: m.to_vec(),
+            forcing: f.to_vec(),
+            qdd,
+            kinetic_energy: t,
+            potential_energy: vv,
+            outputs: outputs.to_vec(),
+        })
+    }
+}
+
+/// Solves M x = f for a symmetric M by LU with partial pivoting (nalgebra);
+/// `None` when M is singular to working precision.
+fn solve_symmetric(m: &[f64], f: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mm = nalgebra::DMatrix::from_row_slice(n, n, m);
+    let scale = m.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    let lu = mm.lu();
+    let u_min = (0..n).map(|i| lu.u()[(i, i)].abs()).fold(f64::INFINITY, f64::min);
+    if !(u_min > 1e-13 * scale) {
+        return None;
+    }
+    let x = lu.solve(&nalgebra::DVector::from_column_slice(f))?;
+    let x: Vec<f64> = x.iter().copied().collect();
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}

@@ -1,0 +1,344 @@
+"""Reference data for sinew, generated independently with SymPy.
+
+Produces three JSON files next to this script:
+
+    sphere_muscle.json     particle on a sphere, muscle wrapping over a spherical bone
+    double_pendulum.json   two rigid links, gravity, linear spring muscle, dampers
+    cylinder_muscle.json   particle on a cylinder, muscle wrapping over the cylinder
+
+Each file holds 200 deterministic random points (random.Random(20261212 + i)
+for the i-th model, i = 0, 1, 2) with
+the mass matrix M and forcing f of sympy.physics.mechanics.LagrangesMethod
+(SymPy convention M*qdd = f), qdd = M^-1 f, kinetic energy T, potential
+energy V, and named scalar outputs (muscle lengths).  Equations are derived
+without simplify(); all expressions are evaluated with mpmath at 40 digits
+and then rounded to Python floats (written with repr, i.e. full precision).
+"sympy_derive_seconds" is the wall time of form_lagranges_equations +
+mass_matrix + forcing for that model.
+
+Rerun (from the repository root):
+
+    python3 tests/reference/sympy_reference.py
+
+Requires sympy==1.14.0 (mpmath ships with it).
+
+Notes
+-----
+* sphere_muscle: the wrapping length is written out as R*acos(uA.dot(uB))
+  because WrappingSphere.geodesic_length only accepts points on the surface.
+* cylinder_muscle: the wrapped length uses WrappingCylinder.geodesic_length,
+  which yields sqrt(h**2 + (r*alpha)**2) (valid for alpha in (0, 2*pi)).
+  The viscous damper on alpha is not passed as a forcelist; instead
+  LagrangesMethod is run without loads and the generalized force
+  [-c*alpha', 0] is added to the forcing vector afterwards.
+* double_pendulum: the joint damper is the torque pair -b*q2'*N.z on B and
+  +b*q2'*N.z on A; the muscle damper is the force -c*Ldot*(D-C)/L at D.
+"""
+
+import json
+import os
+import random
+import time
+
+import mpmath
+import sympy as sp
+from sympy.physics.mechanics import (
+    LagrangesMethod,
+    Lagrangian,
+    Particle,
+    Point,
+    ReferenceFrame,
+    RigidBody,
+    WrappingCylinder,
+    dynamicsymbols,
+    inertia,
+)
+
+SEED = 20261212
+N_POINTS = 200
+DPS = 40
+GENERATOR = f"sympy {sp.__version__} LagrangesMethod"
+OUT_DIR = os.path.dirname(os.path.abspath(__file__))
+
+t = dynamicsymbols._t
+half = sp.Rational(1, 2)
+
+
+def mag(vec):
+    """Vector magnitude written as sqrt(dot) (no simplification)."""
+    return sp.sqrt(vec.dot(vec))
+
+
+def derive(lag, coords, **kwargs):
+    """Run LagrangesMethod and time the derivation (no simplify)."""
+    t0 = time.perf_counter()
+    lm = LagrangesMethod(lag, coords, **kwargs)
+    lm.form_lagranges_equations()
+    M = lm.mass_matrix
+    f = lm.forcing
+    return M, f, time.perf_counter() - t0
+
+
+# --------------------------------------------------------------------------
+# Models. Each builder returns a dict describing the symbolic model.
+# --------------------------------------------------------------------------
+
+def sphere_muscle():
+    theta, phi = dynamicsymbols("theta phi")
+    names = ["R", "m", "k", "L0", "Ax", "Ay", "Az", "Bx", "By", "Bz"]
+    defaults = [1.0, 1.0, 20.0, 3.0, 2.0, 0.5, 1.0, -1.5, 1.5, -1.0]
+    R, m, k, L0, Ax, Ay, Az, Bx, By, Bz = syms = sp.symbols(names)
+
+    N = ReferenceFrame("N")
+    O = Point("O")
+    O.set_vel(N, 0)
+    P = O.locatenew(
+        "P",
+        R * sp.sin(theta) * sp.cos(phi) * N.x
+        + R * sp.sin(theta) * sp.sin(phi) * N.y
+        + R * sp.cos(theta) * N.z,
+    )
+    P.set_vel(N, P.pos_from(O).dt(N))
+    A = O.locatenew("A", Ax * N.x + Ay * N.y + Az * N.z)
+    B = O.locatenew("B", Bx * N.x + By * N.y + Bz * N.z)
+
+    uA = A.pos_from(O).normalize()
+    uB = B.pos_from(O).normalize()
+    L_wrap = R * sp.acos(uA.dot(uB))
+    L_tot = mag(P.pos_from(A)) + L_wrap + mag(P.pos_from(B))
+    V = k * half * (L_tot - L0) ** 2
+
+    part = Particle("part", P, m)
+    part.potential_energy = V
+    lag = Lagrangian(N, part)
+    M, f, secs = derive(lag, [theta, phi])
+
+    def valid(v):
+        a2 = v["Ax"] ** 2 + v["Ay"] ** 2 + v["Az"] ** 2
+        b2 = v["Bx"] ** 2 + v["By"] ** 2 + v["Bz"] ** 2
+        return a2 > v["R"] ** 2 and b2 > v["R"] ** 2
+
+    return dict(
+        model="sphere_muscle", coords=[theta, phi], coord_names=["theta", "phi"],
+        params=syms, param_names=names, defaults=defaults,
+        M=M, f=f, T=part.kinetic_energy(N), V=V,
+        outputs={"L_tot": L_tot},
+        q_ranges=[(0.3, 2.8), (-3.0, 3.0)], qd_ranges=[(-2.0, 2.0)] * 2,
+        valid=valid, seconds=secs,
+    )
+
+
+def double_pendulum():
+    q1, q2 = dynamicsymbols("q1 q2")
+    q1d, q2d = dynamicsymbols("q1 q2", 1)
+    names = ["l1", "l2", "m1", "m2", "I1", "I2", "g", "k", "L0",
+             "cx", "cy", "d", "c", "b"]
+    defaults = [1.0, 0.8, 1.0, 0.7, 0.1, 0.05, 9.81, 50.0, 1.2,
+                0.5, 0.8, 0.6, 0.3, 0.1]
+    l1, l2, m1, m2, I1, I2, g, k, L0, cx, cy, d, c, b = syms = sp.symbols(names)
+
+    N = ReferenceFrame("N")
+    A = ReferenceFrame("A")
+    B = ReferenceFrame("B")
+    A.orient_axis(N, N.z, q1)
+    B.orient_axis(A, A.z, q2)
+
+    O = Point("O")
+    O.set_vel(N, 0)
+    P1 = O.locatenew("P1", l1 * A.x)
+    G1 = O.locatenew("G1", (l1 / 2) * A.x)
+    G2 = P1.locatenew("G2", (l2 / 2) * B.x)
+    P2 = P1.locatenew("P2", l2 * B.x)
+    C = O.locatenew("C", cx * N.x + cy * N.y)
+    D = P1.locatenew("D", d * B.x)
+    for pt in (P1, G1, G2, P2, C, D):
+        pt.set_vel(N, pt.pos_from(O).dt(N))
+
+    body1 = RigidBody("body1", G1, A, m1, (inertia(A, 0, 0, I1), G1))
+    body2 = RigidBody("body2", G2, B, m2, (inertia(B, 0, 0, I2), G2))
+
+    V_grav = m1 * g * G1.pos_from(O).dot(N.y) + m2 * g * G2.pos_from(O).dot(N.y)
+    r_CD = D.pos_from(C)
+    L = mag(r_CD)
+    V_spring = k * half * (L - L0) ** 2
+    V = V_grav + V_spring
+    T = body1.kinetic_energy(N) + body2.kinetic_energy(N)
+    lag = T - V
+
+    Ldot = L.diff(t)
+    forcelist = [
+        (D, -c * Ldot * r_CD / L),
+        (B, -b * q2d * N.z),
+        (A, b * q2d * N.z),
+    ]
+    M, f, secs = derive(lag, [q1, q2], forcelist=forcelist, frame=N)
+
+    def valid(v):
+        return v["__out__"]["L"] > 1e-3
+
+    return dict(
+        model="double_pendulum", coords=[q1, q2], coord_names=["q1", "q2"],
+        params=syms, param_names=names, defaults=defaults,
+        M=M, f=f, T=T, V=V, outputs={"L": L},
+        q_ranges=[(-3.0, 3.0)] * 2, qd_ranges=[(-3.0, 3.0)] * 2,
+        valid=valid, seconds=secs,
+    )
+
+
+def cylinder_muscle():
+    alpha, h = dynamicsymbols("alpha h")
+    alphad = dynamicsymbols("alpha", 1)
+    names = ["r", "m", "k", "L0", "bx", "by", "bz", "c"]
+    defaults = [0.5, 1.0, 30.0, 2.0, 1.0, -1.0, 1.5, 0.2]
+    r, m, k, L0, bx, by, bz, c = syms = sp.symbols(names)
+
+    N = ReferenceFrame("N")
+    O = Point("O")
+    O.set_vel(N, 0)
+    cyl = WrappingCylinder(r, O, N.z)
+    Q = O.locatenew("Q", r * N.x)
+    P = O.locatenew("P", r * sp.cos(alpha) * N.x + r * sp.sin(alpha) * N.y + h * N.z)
+    P.set_vel(N, P.pos_from(O).dt(N))
+    Bp = O.locatenew("Bp", bx * N.x + by * N.y + bz * N.z)
+
+    L = cyl.geodesic_length(Q, P) + mag(Bp.pos_from(P))
+    V = k * half * (L - L0) ** 2
+
+    part = Particle("part", P, m)
+    part.potential_energy = V
+    lag = Lagrangian(N, part)
+    M, f, secs = derive(lag, [alpha, h])
+    # Viscous damper on alpha, added directly as a generalized force (M*qdd = f + Q).
+    f = f + sp.Matrix([-c * alphad, 0])
+
+    def valid(v):
+        px = v["r"] * mpmath.cos(v["alpha"])
+        py = v["r"] * mpmath.sin(v["alpha"])
+        dist2 = (v["bx"] - px) ** 2 + (v["by"] - py) ** 2 + (v["bz"] - v["h"]) ** 2
+        return dist2 > 1e-6 and v["bx"] ** 2 + v["by"] ** 2 > v["r"] ** 2
+
+    return dict(
+        model="cylinder_muscle", coords=[alpha, h], coord_names=["alpha", "h"],
+        params=syms, param_names=names, defaults=defaults,
+        M=M, f=f, T=part.kinetic_energy(N), V=V, outputs={"L": L},
+        q_ranges=[(0.2, 2.8), (-1.0, 1.0)], qd_ranges=[(-2.0, 2.0)] * 2,
+        valid=valid, seconds=secs,
+    )
+
+
+# --------------------------------------------------------------------------
+# Numerical evaluation
+# --------------------------------------------------------------------------
+
+def make_evaluator(model):
+    """Replace dynamic symbols by plain symbols and lambdify (mpmath)."""
+    coords = model["coords"]
+    n = len(coords)
+    q_syms = sp.symbols(f"q_0:{n}")
+    qd_syms = sp.symbols(f"qd_0:{n}")
+    # Derivatives first, then the coordinates themselves.
+    rep_d = {qi.diff(t): s for qi, s in zip(coords, qd_syms)}
+    rep_q = {qi: s for qi, s in zip(coords, q_syms)}
+
+    def plain(expr):
+        expr = sp.sympify(expr).xreplace(rep_d).xreplace(rep_q)
+        leftover = expr.atoms(sp.Function) & set(coords) | expr.atoms(sp.Derivative)
+        assert not leftover, leftover
+        return expr
+
+    out_names = list(model["outputs"])
+    exprs = (
+        [plain(e) for e in model["M"]]
+        + [plain(e) for e in model["f"]]
+        + [plain(model["T"]), plain(model["V"])]
+        + [plain(model["outputs"][nm]) for nm in out_names]
+    )
+    args = list(q_syms) + list(qd_syms) + list(model["params"])
+    fn = sp.lambdify(args, exprs, modules="mpmath", cse=True)
+
+    def evaluate(q, qd, params):
+        vals = fn(*[mpmath.mpf(x) for x in list(q) + list(qd) + list(params)])
+        M = mpmath.matrix(n, n)
+        for i in range(n):
+            for j in range(n):
+                M[i, j] = vals[i * n + j]
+        f = mpmath.matrix([vals[n * n + i] for i in range(n)])
+        rest = vals[n * n + n:]
+        qdd = mpmath.lu_solve(M, f)
+        return dict(
+            M=M, f=f, qdd=qdd, T=rest[0], V=rest[1],
+            outputs=dict(zip(out_names, rest[2:])),
+        )
+
+    return evaluate, out_names
+
+
+def to_float(x):
+    if isinstance(x, mpmath.mpc):
+        assert abs(x.imag) < mpmath.mpf(10) ** (-30) * (1 + abs(x.real)), x
+        x = x.real
+    v = float(x)
+    assert v == v and abs(v) != float("inf"), x
+    return v
+
+
+def generate(model, rng):
+    evaluate, out_names = make_evaluator(model)
+    n = len(model["coords"])
+    points = []
+    redraws = 0
+    while len(points) < N_POINTS:
+        q = [rng.uniform(lo, hi) for lo, hi in model["q_ranges"]]
+        qd = [rng.uniform(lo, hi) for lo, hi in model["qd_ranges"]]
+        params = [d * rng.uniform(0.8, 1.2) for d in model["defaults"]]
+        res = evaluate(q, qd, params)
+        check = {nm: mpmath.mpf(v) for nm, v in zip(model["param_names"], params)}
+        check.update({nm: mpmath.mpf(v) for nm, v in zip(model["coord_names"], q)})
+        check["__out__"] = res["outputs"]
+        if not model["valid"](check):
+            redraws += 1
+            continue
+        points.append(dict(
+            q=q,
+            qd=qd,
+            params=dict(zip(model["param_names"], params)),
+            M=[[to_float(res["M"][i, j]) for j in range(n)] for i in range(n)],
+            f=[to_float(res["f"][i]) for i in range(n)],
+            qdd=[to_float(res["qdd"][i]) for i in range(n)],
+            T=to_float(res["T"]),
+            V=to_float(res["V"]),
+            outputs={nm: to_float(res["outputs"][nm]) for nm in out_names},
+        ))
+    return points, out_names, redraws
+
+
+def main():
+    mpmath.mp.dps = DPS
+    for index, builder in enumerate((sphere_muscle, double_pendulum, cylinder_muscle)):
+        # One independent, fixed stream per model so each file is reproducible
+        # on its own.
+        seed = SEED + index
+        rng = random.Random(seed)
+        model = builder()
+        print(f"{model['model']}: LagrangesMethod derivation took "
+              f"{model['seconds']:.3f} s")
+        points, out_names, redraws = generate(model, rng)
+        data = {
+            "model": model["model"],
+            "generator": GENERATOR,
+            "coordinates": model["coord_names"],
+            "parameters": model["param_names"],
+            "outputs": out_names,
+            "seed": seed,
+            "sympy_derive_seconds": model["seconds"],
+            "points": points,
+        }
+        path = os.path.join(OUT_DIR, model["model"] + ".json")
+        with open(path, "w") as fh:
+            json.dump(data, fh, indent=1)
+            fh.write("\n")
+        print(f"  wrote {path} ({len(points)} points, {redraws} redraws)")
+
+
+if __name__ == "__main__":
+    main()
