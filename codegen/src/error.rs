@@ -24,7 +24,10 @@ pub struct Diagnostic {
 impl Diagnostic {
     /// The first line alone: `file:line:col: error: message`.
     pub fn headline(&self) -> String {
-        format!("{}:{}:{}: error: {}", self.file, self.line, self.column, self.message)
+        format!(
+            "{}:{}:{}: error: {}",
+            self.file, self.line, self.column, self.message
+        )
     }
 }
 

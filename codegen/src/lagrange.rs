@@ -13,7 +13,11 @@ pub struct Equations {
     pub forcing: Vec<ExprId>,
 }
 
-pub fn lagranges_equations(a: &mut Arena, lagrangian: ExprId, generalized_forces: &[ExprId]) -> Equations {
+pub fn lagranges_equations(
+    a: &mut Arena,
+    lagrangian: ExprId,
+    generalized_forces: &[ExprId],
+) -> Equations {
     let n = generalized_forces.len();
     let z = a.zero();
     let mut m = vec![z; n * n];
@@ -26,7 +30,10 @@ pub fn lagranges_equations(a: &mut Arena, lagrangian: ExprId, generalized_forces
             // ∂²L/∂q̇_i∂q̇_j = ∂²L/∂q̇_j∂q̇_i: the matrix is symmetric by construction.
             m[j * n + i] = mij;
         }
-        let mut terms = vec![generalized_forces[i], a.diff(lagrangian, Symbol::Coord(i as u32))];
+        let mut terms = vec![
+            generalized_forces[i],
+            a.diff(lagrangian, Symbol::Coord(i as u32)),
+        ];
         for j in 0..n {
             let dpq = a.diff(p, Symbol::Coord(j as u32));
             if !a.is_zero(dpq) {
@@ -37,5 +44,8 @@ pub fn lagranges_equations(a: &mut Arena, lagrangian: ExprId, generalized_forces
         }
         f[i] = a.add(&terms);
     }
-    Equations { mass_matrix: m, forcing: f }
+    Equations {
+        mass_matrix: m,
+        forcing: f,
+    }
 }

@@ -66,7 +66,10 @@ pub fn parse_model(source: &str, file: &str) -> Result<Model, Diagnostic> {
 pub fn parse_model_file(path: impl AsRef<std::path::Path>) -> Result<Model, Error> {
     let path = path.as_ref();
     let display = path.display().to_string();
-    let source = std::fs::read_to_string(path).map_err(|source| Error::Io { path: display.clone(), source })?;
+    let source = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: display.clone(),
+        source,
+    })?;
     Ok(parse_model(&source, &display)?)
 }
 
@@ -82,7 +85,14 @@ struct SendDiagnostic {
 
 impl From<Diagnostic> for SendDiagnostic {
     fn from(d: Diagnostic) -> Self {
-        SendDiagnostic { file: d.file, line: d.line, column: d.column, message: d.message, source_line: d.source_line, width: d.width }
+        SendDiagnostic {
+            file: d.file,
+            line: d.line,
+            column: d.column,
+            message: d.message,
+            source_line: d.source_line,
+            width: d.width,
+        }
     }
 }
 

@@ -70,7 +70,11 @@ pub struct Evaluation {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum EvalError {
     #[error("expected {expected} values for {what}, got {got}")]
-    WrongLength { what: &'static str, expected: usize, got: usize },
+    WrongLength {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
     #[error("constraint violated: {0}")]
     Constraint(String),
     #[error("the mass matrix is singular at this state")]
@@ -115,7 +119,11 @@ impl Model {
             ny: self.outputs.len(),
             main: Evaluator::new(&self.arena, &roots),
             constraints: Evaluator::new(&self.arena, &croots),
-            constraint_info: self.constraints.iter().map(|c| (c.description.clone(), c.kind)).collect(),
+            constraint_info: self
+                .constraints
+                .iter()
+                .map(|c| (c.description.clone(), c.kind))
+                .collect(),
         }
     }
 
@@ -139,12 +147,25 @@ pub struct ModelEvaluator {
 impl ModelEvaluator {
     pub fn evaluate(&self, params: &[f64], q: &[f64], qd: &[f64]) -> Result<Evaluation, EvalError> {
         let n = self.n;
-        for (what, expected, got) in [("parameters", self.np, params.len()), ("q", n, q.len()), ("qd", n, qd.len())] {
+        for (what, expected, got) in [
+            ("parameters", self.np, params.len()),
+            ("q", n, q.len()),
+            ("qd", n, qd.len()),
+        ] {
             if expected != got {
-                return Err(EvalError::WrongLength { what, expected, got });
+                return Err(EvalError::WrongLength {
+                    what,
+                    expected,
+                    got,
+                });
             }
         }
-        let inputs = Inputs { params, q, qd, qdd: &[] };
+        let inputs = Inputs {
+            params,
+            q,
+            qd,
+            qdd: &[],
+        };
         let cv = self.constraints.eval(&inputs);
         for (i, (desc, kind)) in self.constraint_info.iter().enumerate() {
             let (x, scale) = (cv[2 * i], cv[2 * i + 1]);
@@ -184,7 +205,9 @@ fn solve_symmetric(m: &[f64], f: &[f64], n: usize) -> Option<Vec<f64>> {
     let mm = nalgebra::DMatrix::from_row_slice(n, n, m);
     let scale = m.iter().fold(0.0f64, |s, x| s.max(x.abs()));
     let lu = mm.lu();
-    let u_min = (0..n).map(|i| lu.u()[(i, i)].abs()).fold(f64::INFINITY, f64::min);
+    let u_min = (0..n)
+        .map(|i| lu.u()[(i, i)].abs())
+        .fold(f64::INFINITY, f64::min);
     if !(u_min > 1e-13 * scale) {
         return None;
     }

@@ -43,18 +43,32 @@ fn numbers(v: Option<&Value>, what: &str, n: usize) -> Result<Vec<f64>, String> 
     let Some(v) = v else {
         return Err(format!("missing \"{what}\" (an array of {n} numbers)"));
     };
-    let arr = v.as_array().ok_or_else(|| format!("\"{what}\" must be an array of {n} numbers"))?;
+    let arr = v
+        .as_array()
+        .ok_or_else(|| format!("\"{what}\" must be an array of {n} numbers"))?;
     if arr.len() != n {
-        return Err(format!("\"{what}\" has {} values; the model has {n} coordinates", arr.len()));
+        return Err(format!(
+            "\"{what}\" has {} values; the model has {n} coordinates",
+            arr.len()
+        ));
     }
     arr.iter()
-        .map(|x| x.as_f64().ok_or_else(|| format!("\"{what}\" holds a non-number: {x}")))
+        .map(|x| {
+            x.as_f64()
+                .ok_or_else(|| format!("\"{what}\" holds a non-number: {x}"))
+        })
         .collect()
 }
 
-fn eval_line(model: &Model, ev: &sinew_codegen::model::ModelEvaluator, line: &str) -> Result<Value, String> {
+fn eval_line(
+    model: &Model,
+    ev: &sinew_codegen::model::ModelEvaluator,
+    line: &str,
+) -> Result<Value, String> {
     let v: Value = serde_json::from_str(line).map_err(|e| format!("invalid JSON: {e}"))?;
-    let obj = v.as_object().ok_or("expected a JSON object {\"q\":[…], \"qd\":[…], \"params\":{…}}")?;
+    let obj = v
+        .as_object()
+        .ok_or("expected a JSON object {\"q\":[…], \"qd\":[…], \"params\":{…}}")?;
     for key in obj.keys() {
         if !["q", "qd", "params"].contains(&key.as_str()) {
             return Err(format!("unknown key \"{key}\" (expected q, qd, params)"));
@@ -65,13 +79,20 @@ fn eval_line(model: &Model, ev: &sinew_codegen::model::ModelEvaluator, line: &st
     let qd = numbers(obj.get("qd"), "qd", n)?;
     let mut params = model.default_params();
     if let Some(p) = obj.get("params") {
-        let p = p.as_object().ok_or("\"params\" must be an object of name: number")?;
+        let p = p
+            .as_object()
+            .ok_or("\"params\" must be an object of name: number")?;
         for (name, val) in p {
             let i = model.parameter_index(name).ok_or_else(|| {
                 let known: Vec<&str> = model.parameters.iter().map(|p| p.name.as_str()).collect();
-                format!("unknown parameter \"{name}\" (the model has {})", known.join(", "))
+                format!(
+                    "unknown parameter \"{name}\" (the model has {})",
+                    known.join(", ")
+                )
             })?;
-            params[i] = val.as_f64().ok_or_else(|| format!("parameter \"{name}\" must be a number"))?;
+            params[i] = val
+                .as_f64()
+                .ok_or_else(|| format!("parameter \"{name}\" must be a number"))?;
         }
     }
     let e = ev.evaluate(&params, &q, &qd).map_err(|e| e.to_string())?;
@@ -88,5 +109,7 @@ fn eval_line(model: &Model, ev: &sinew_codegen::model::ModelEvaluator, line: &st
             return Err(format!("{what} is not finite at this state"));
         }
     }
-    Ok(json!({ "M": m, "f": e.forcing, "qdd": e.qdd, "T": e.kinetic_energy, "V": e.potential_energy, "outputs": outputs }))
+    Ok(
+        json!({ "M": m, "f": e.forcing, "qdd": e.qdd, "T": e.kinetic_energy, "V": e.potential_energy, "outputs": outputs }),
+    )
 }

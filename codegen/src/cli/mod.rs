@@ -7,7 +7,11 @@ mod show;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "sinew", version, about = "Equations of motion for musculoskeletal models, as fast code")]
+#[command(
+    name = "sinew",
+    version,
+    about = "Equations of motion for musculoskeletal models, as fast code"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

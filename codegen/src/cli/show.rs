@@ -6,7 +6,11 @@ use sinew_codegen::Model;
 use sinew_codegen::expr::Notation;
 
 pub fn run(model: &Model, latex: bool) -> i32 {
-    let notation = if latex { Notation::Latex } else { Notation::Sympy };
+    let notation = if latex {
+        Notation::Latex
+    } else {
+        Notation::Sympy
+    };
     let a = &model.arena;
     let p = |e| a.print(e, notation);
     let mut out = String::new();
@@ -14,7 +18,10 @@ pub fn run(model: &Model, latex: bool) -> i32 {
     out.push_str(&format!("model {} ({})\n", model.name, model.file));
     out.push_str("coordinates:\n");
     for c in &model.coordinates {
-        out.push_str(&format!("  {}  initial value {}, initial speed {}\n", c.name, c.initial_value, c.initial_speed));
+        out.push_str(&format!(
+            "  {}  initial value {}, initial speed {}\n",
+            c.name, c.initial_value, c.initial_speed
+        ));
     }
     out.push_str("parameters:\n");
     for prm in &model.parameters {
@@ -37,7 +44,10 @@ pub fn run(model: &Model, latex: bool) -> i32 {
     out.push_str("mass matrix M (M q'' = f):\n");
     for i in 0..n {
         for j in 0..n {
-            out.push_str(&format!("  M[{i},{j}] = {}\n", p(model.mass_matrix[i * n + j])));
+            out.push_str(&format!(
+                "  M[{i},{j}] = {}\n",
+                p(model.mass_matrix[i * n + j])
+            ));
         }
     }
     out.push_str("forcing f:\n");
@@ -45,7 +55,10 @@ pub fn run(model: &Model, latex: bool) -> i32 {
         out.push_str(&format!("  f[{i}] = {}\n", p(model.forcing[i])));
     }
     let mut stdout = std::io::stdout().lock();
-    match stdout.write_all(out.as_bytes()).and_then(|_| stdout.flush()) {
+    match stdout
+        .write_all(out.as_bytes())
+        .and_then(|_| stdout.flush())
+    {
         Ok(()) => 0,
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => 0,
         Err(e) => {

@@ -199,14 +199,18 @@ mod tests {
         for _ in 0..100_000 {
             e = a.func(Func::Sin, e);
         }
-        let v = crate::expr::Evaluator::new(&a, &[e]).eval(&crate::expr::Inputs { q: &[0.5], ..Default::default() });
+        let v = crate::expr::Evaluator::new(&a, &[e]).eval(&crate::expr::Inputs {
+            q: &[0.5],
+            ..Default::default()
+        });
         assert!(v[0].is_finite());
-        assert!(a.to_sympy(e).starts_with("sin(sin("));
-        // Differentiation builds a product per level, so keep this depth modest.
+        // Printing and differentiation build text or a product per level
+        // (quadratic in depth), so keep this depth modest.
         let mut e = q;
         for _ in 0..3_000 {
             e = a.func(Func::Sin, e);
         }
+        assert!(a.to_sympy(e).starts_with("sin(sin("));
         let d = a.diff(e, Symbol::Coord(0));
         assert!(!a.is_zero(d));
     }

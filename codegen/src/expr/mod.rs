@@ -21,8 +21,8 @@ mod print;
 use std::collections::HashMap;
 
 pub use eval::{Evaluator, Inputs};
-pub use print::Notation;
 pub use number::{Num, Rational};
+pub use print::Notation;
 
 /// A handle to an interned expression node in an [`Arena`].
 #[derive(Copy, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
@@ -263,9 +263,7 @@ impl Arena {
             Node::Add(xs) | Node::Mul(xs) => xs
                 .iter()
                 .fold(Deps::default(), |d, x| d.union(self.deps[x.index()])),
-            Node::Pow(a, b) | Node::Atan2(a, b) => {
-                self.deps[a.index()].union(self.deps[b.index()])
-            }
+            Node::Pow(a, b) | Node::Atan2(a, b) => self.deps[a.index()].union(self.deps[b.index()]),
             Node::Func(_, a) => self.deps[a.index()],
             Node::Select(c, a, b) => self.deps[c.index()]
                 .union(self.deps[a.index()])

@@ -37,7 +37,12 @@ impl Arena {
     pub fn print(&self, e: ExprId, notation: Notation) -> String {
         let mut memo: HashMap<ExprId, Printed> = HashMap::new();
         for n in self.reachable(&[e]) {
-            let p = Printer { arena: self, memo: &memo, notation }.node(n);
+            let p = Printer {
+                arena: self,
+                memo: &memo,
+                notation,
+            }
+            .node(n);
             memo.insert(n, p);
         }
         memo.remove(&e).map(|p| p.0).unwrap_or_default()
@@ -79,12 +84,20 @@ impl Printer<'_> {
 
     fn symbol(&self, s: Symbol) -> String {
         let coord = |i: u32| -> String {
-            self.arena.coord_names().get(i as usize).cloned().unwrap_or_else(|| format!("q{i}"))
+            self.arena
+                .coord_names()
+                .get(i as usize)
+                .cloned()
+                .unwrap_or_else(|| format!("q{i}"))
         };
         if self.latex() {
             return match s {
                 Symbol::Param(i) => latex_name(
-                    self.arena.param_names().get(i as usize).map(String::as_str).unwrap_or("p"),
+                    self.arena
+                        .param_names()
+                        .get(i as usize)
+                        .map(String::as_str)
+                        .unwrap_or("p"),
                 ),
                 Symbol::Coord(i) => latex_name(&coord(i)),
                 Symbol::Speed(i) => format!("\\dot{{{}}}", latex_name(&coord(i))),
@@ -116,7 +129,10 @@ impl Printer<'_> {
                 if r.is_negative() { PREC_ADD } else { PREC_MUL },
             )
         } else {
-            (r.to_string(), if r.is_negative() { PREC_ADD } else { PREC_MUL })
+            (
+                r.to_string(),
+                if r.is_negative() { PREC_ADD } else { PREC_MUL },
+            )
         }
     }
 
@@ -134,7 +150,10 @@ impl Printer<'_> {
                 Num::Rat(r) => r.to_string(),
                 Num::Float(x) => float_str(x),
             };
-            return (format!("{}^{{{}}}", self.wrap(base, PREC_ATOM), e), PREC_POW);
+            return (
+                format!("{}^{{{}}}", self.wrap(base, PREC_ATOM), e),
+                PREC_POW,
+            );
         }
         if half {
             return (format!("sqrt({})", base.0), PREC_ATOM);
@@ -157,7 +176,10 @@ impl Printer<'_> {
                 (float_str(x), if x < 0.0 { PREC_ADD } else { PREC_ATOM })
             }
             Node::Sym(s) => (self.symbol(*s), PREC_ATOM),
-            Node::Undefined => (if self.latex() { "\\text{NaN}" } else { "nan" }.into(), PREC_ATOM),
+            Node::Undefined => (
+                if self.latex() { "\\text{NaN}" } else { "nan" }.into(),
+                PREC_ATOM,
+            ),
             Node::Add(xs) => self.add(xs),
             Node::Mul(xs) => self.mul(xs),
             Node::Pow(b, x) => {
@@ -179,9 +201,19 @@ impl Printer<'_> {
                     None => {
                         let ex = self.get(*x);
                         if self.latex() {
-                            (format!("{}^{{{}}}", self.wrap(base, PREC_ATOM), ex.0), PREC_POW)
+                            (
+                                format!("{}^{{{}}}", self.wrap(base, PREC_ATOM), ex.0),
+                                PREC_POW,
+                            )
                         } else {
-                            (format!("{}**{}", self.wrap(base, PREC_ATOM), self.wrap(ex, PREC_ATOM)), PREC_POW)
+                            (
+                                format!(
+                                    "{}**{}",
+                                    self.wrap(base, PREC_ATOM),
+                                    self.wrap(ex, PREC_ATOM)
+                                ),
+                                PREC_POW,
+                            )
                         }
                     }
                 }
@@ -206,7 +238,10 @@ impl Printer<'_> {
             Node::Atan2(y, x) => {
                 let (y, x) = (&self.get(*y).0, &self.get(*x).0);
                 if self.latex() {
-                    (format!("\\operatorname{{atan2}}{{\\left({y},{x} \\right)}}"), PREC_ATOM)
+                    (
+                        format!("\\operatorname{{atan2}}{{\\left({y},{x} \\right)}}"),
+                        PREC_ATOM,
+                    )
                 } else {
                     (format!("atan2({y}, {x})"), PREC_ATOM)
                 }
@@ -215,7 +250,9 @@ impl Printer<'_> {
                 let (c, t, f) = (&self.get(*c).0, &self.get(*t).0, &self.get(*f).0);
                 if self.latex() {
                     (
-                        format!("\\begin{{cases}} {t} & \\text{{for}}\\: {c} > 0 \\\\ {f} & \\text{{otherwise}} \\end{{cases}}"),
+                        format!(
+                            "\\begin{{cases}} {t} & \\text{{for}}\\: {c} > 0 \\\\ {f} & \\text{{otherwise}} \\end{{cases}}"
+                        ),
                         PREC_ATOM,
                     )
                 } else {
@@ -290,12 +327,21 @@ impl Printer<'_> {
         // then parenthesized sums; alphabetical within each class.
         let class = |p: &Printed| -> u8 {
             let t = p.0.as_str();
-            let head: String = t.chars().take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '\\').collect();
+            let head: String = t
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '\\')
+                .collect();
             if t.starts_with('(') || t.starts_with("\\left(") {
                 3
-            } else if head.starts_with("Derivative") || head.starts_with("\\dot") || head.starts_with("\\ddot") {
+            } else if head.starts_with("Derivative")
+                || head.starts_with("\\dot")
+                || head.starts_with("\\ddot")
+            {
                 2
-            } else if t[head.len()..].starts_with('(') || t.starts_with("\\sin") || t.starts_with("\\cos") {
+            } else if t[head.len()..].starts_with('(')
+                || t.starts_with("\\sin")
+                || t.starts_with("\\cos")
+            {
                 1
             } else {
                 0
@@ -305,10 +351,18 @@ impl Printer<'_> {
         den.sort_by(|a, b| (class(a), &a.0).cmp(&(class(b), &b.0)));
         let sep = if self.latex() { " " } else { "*" };
         let join = |items: &[Printed]| -> String {
-            items.iter().map(|p| self.wrap(p, PREC_MUL)).collect::<Vec<_>>().join(sep)
+            items
+                .iter()
+                .map(|p| self.wrap(p, PREC_MUL))
+                .collect::<Vec<_>>()
+                .join(sep)
         };
         let sign = if negative { "-" } else { "" };
-        let numer = if num.is_empty() { "1".to_string() } else { join(&num) };
+        let numer = if num.is_empty() {
+            "1".to_string()
+        } else {
+            join(&num)
+        };
         let prec = if negative { PREC_ADD } else { PREC_MUL };
         if den.is_empty() {
             return (format!("{sign}{numer}"), prec);
@@ -317,7 +371,11 @@ impl Printer<'_> {
             let d = join(&den);
             return (format!("{sign}\\frac{{{numer}}}{{{d}}}"), prec);
         }
-        let d = if den.len() == 1 { self.wrap(&den[0], PREC_POW) } else { format!("({})", join(&den)) };
+        let d = if den.len() == 1 {
+            self.wrap(&den[0], PREC_POW)
+        } else {
+            format!("({})", join(&den))
+        };
         (format!("{sign}{numer}/{d}"), prec)
     }
 }
@@ -330,13 +388,18 @@ fn latex_name(name: &str) -> String {
         "omega", "Gamma", "Delta", "Theta", "Lambda", "Xi", "Pi", "Sigma", "Phi", "Psi", "Omega",
     ];
     let part = |s: &str| -> String {
-        if GREEK.contains(&s) { format!("\\{s}") } else { s.to_string() }
+        if GREEK.contains(&s) {
+            format!("\\{s}")
+        } else {
+            s.to_string()
+        }
     };
     if let Some((head, tail)) = name.split_once('_') {
         return format!("{}_{{{}}}", part(head), part(tail));
     }
     let digits = name.trim_start_matches(|c: char| !c.is_ascii_digit());
-    if !digits.is_empty() && digits.len() < name.len() && digits.chars().all(|c| c.is_ascii_digit()) {
+    if !digits.is_empty() && digits.len() < name.len() && digits.chars().all(|c| c.is_ascii_digit())
+    {
         let head = &name[..name.len() - digits.len()];
         return format!("{}_{{{}}}", part(head), digits);
     }
@@ -359,12 +422,18 @@ mod tests {
         let v2 = a.powi(thd, 2);
         let s = a.func(Func::Sin, th);
         let t = a.mul(&[half, m, r2, v2, s]);
-        assert_eq!(a.to_sympy(t), "R**2*m*sin(theta(t))*Derivative(theta(t), t)**2/2");
+        assert_eq!(
+            a.to_sympy(t),
+            "R**2*m*sin(theta(t))*Derivative(theta(t), t)**2/2"
+        );
         let x = a.sub(r, m);
         let y = a.sqrt(x);
         assert_eq!(a.to_sympy(y), "sqrt(R - m)");
         let inv = a.recip(y);
         assert_eq!(a.to_sympy(inv), "1/sqrt(R - m)");
-        assert_eq!(a.to_latex(t), "\\frac{R^{2} m \\sin{\\left(\\theta \\right)} \\dot{\\theta}^{2}}{2}");
+        assert_eq!(
+            a.to_latex(t),
+            "\\frac{R^{2} m \\sin{\\left(\\theta \\right)} \\dot{\\theta}^{2}}{2}"
+        );
     }
 }

@@ -14,10 +14,41 @@ use crate::mechanics::{FrameId, PointId, RigidBody, Vector, wrapping::Geometry};
 use crate::model::Output;
 
 const FUNCTIONS: &[&str] = &[
-    "coordinate", "parameter", "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "exp", "ln", "log", "sqrt", "abs",
-    "piecewise", "dot", "cross", "inertia", "particle", "rigid_body", "kinetic_energy", "potential_energy", "gravity",
-    "force", "torque", "linear_damper", "linear_spring", "generalized_force", "constraint", "output",
-    "ReferenceFrame::inertial", "Point::fixed", "Point::new", "WrappingSphere::new", "WrappingCylinder::new",
+    "coordinate",
+    "parameter",
+    "sin",
+    "cos",
+    "tan",
+    "asin",
+    "acos",
+    "atan",
+    "atan2",
+    "exp",
+    "ln",
+    "log",
+    "sqrt",
+    "abs",
+    "piecewise",
+    "dot",
+    "cross",
+    "inertia",
+    "particle",
+    "rigid_body",
+    "kinetic_energy",
+    "potential_energy",
+    "gravity",
+    "force",
+    "torque",
+    "linear_damper",
+    "linear_spring",
+    "generalized_force",
+    "constraint",
+    "output",
+    "ReferenceFrame::inertial",
+    "Point::fixed",
+    "Point::new",
+    "WrappingSphere::new",
+    "WrappingCylinder::new",
 ];
 
 /// An evaluated argument with its span.
@@ -47,7 +78,11 @@ impl Interp<'_> {
         let mut out = Vec::new();
         for a in args {
             let value = self.expr(a)?;
-            out.push(Arg { value, span: a.span(), expr: a.clone() });
+            out.push(Arg {
+                value,
+                span: a.span(),
+                expr: a.clone(),
+            });
         }
         Ok(out)
     }
@@ -56,11 +91,22 @@ impl Interp<'_> {
         if expected.contains(&args.len()) {
             return Ok(());
         }
-        Err(self.err(span, format!("`{name}` takes {sig}, got {} argument{}", args.len(), if args.len() == 1 { "" } else { "s" })))
+        Err(self.err(
+            span,
+            format!(
+                "`{name}` takes {sig}, got {} argument{}",
+                args.len(),
+                if args.len() == 1 { "" } else { "s" }
+            ),
+        ))
     }
 
     fn kind_err(&self, a: &Arg, expected: &str) -> crate::error::Diagnostic {
-        let mut msg = format!("expected {expected}, found {} `{}`", a.value.kind(), snippet(&a.expr));
+        let mut msg = format!(
+            "expected {expected}, found {} `{}`",
+            a.value.kind(),
+            snippet(&a.expr)
+        );
         if expected.contains("vector") && matches!(a.value, Value::Triple(_)) {
             msg.push_str("; give the components a frame with `N.vector([x, y, z])`");
         }
@@ -147,12 +193,21 @@ impl Interp<'_> {
                 Value::Scalar(a(self).atan2(y, x))
             }
             "piecewise" => {
-                self.arity(name, args, &[3], "(condition, value if true, value if false)", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[3],
+                    "(condition, value if true, value if false)",
+                    span,
+                )?;
                 let Value::Condition(c, kind) = args[0].value else {
                     return Err(self.kind_err(&args[0], "a condition such as `x > 0`"));
                 };
                 if kind == CondKind::Zero {
-                    return Err(self.err(args[0].span, "`piecewise` needs a `<`, `>`, `<=` or `>=` condition".into()));
+                    return Err(self.err(
+                        args[0].span,
+                        "`piecewise` needs a `<`, `>`, `<=` or `>=` condition".into(),
+                    ));
                 }
                 let (t, f) = (self.scalar(&args[1])?, self.scalar(&args[2])?);
                 Value::Scalar(a(self).select(c, t, f))
@@ -168,14 +223,24 @@ impl Interp<'_> {
                 Value::Vector(self.mech.cross(&x, &y))
             }
             "inertia" => {
-                self.arity(name, args, &[4, 7], "(frame, ixx, iyy, izz) or (frame, ixx, iyy, izz, ixy, iyz, izx)", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[4, 7],
+                    "(frame, ixx, iyy, izz) or (frame, ixx, iyy, izz, ixy, iyz, izx)",
+                    span,
+                )?;
                 let f = self.frame(&args[0])?;
                 let mut s = Vec::new();
                 for x in &args[1..] {
                     s.push(self.scalar(x)?);
                 }
                 let z = a(self).zero();
-                let (ixy, iyz, izx) = if s.len() == 6 { (s[3], s[4], s[5]) } else { (z, z, z) };
+                let (ixy, iyz, izx) = if s.len() == 6 {
+                    (s[3], s[4], s[5])
+                } else {
+                    (z, z, z)
+                };
                 Value::Inertia(f, [[s[0], ixy, izx], [ixy, s[1], iyz], [izx, iyz, s[2]]])
             }
             "particle" => {
@@ -186,12 +251,20 @@ impl Interp<'_> {
                 Value::Unit
             }
             "rigid_body" => {
-                self.arity(name, args, &[4], "(mass centre, frame, mass, inertia(frame, …))", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[4],
+                    "(mass centre, frame, mass, inertia(frame, …))",
+                    span,
+                )?;
                 let center = self.point(&args[0])?;
                 let frame = self.frame(&args[1])?;
                 let mass = self.scalar(&args[2])?;
                 let Value::Inertia(iframe, m) = args[3].value else {
-                    return Err(self.kind_err(&args[3], "an inertia such as `inertia(B, Ixx, Iyy, Izz)`"));
+                    return Err(
+                        self.kind_err(&args[3], "an inertia such as `inertia(B, Ixx, Iyy, Izz)`")
+                    );
                 };
                 // The inertia is about the centre; re-express it in the body frame.
                 let inertia = if iframe == frame {
@@ -199,17 +272,35 @@ impl Interp<'_> {
                 } else {
                     self.mech.inertia_in(&m, iframe, frame)
                 };
-                self.bodies.push((RigidBody { mass, center, frame, inertia }, span));
+                self.bodies.push((
+                    RigidBody {
+                        mass,
+                        center,
+                        frame,
+                        inertia,
+                    },
+                    span,
+                ));
                 Value::Unit
             }
             "kinetic_energy" | "potential_energy" => {
                 self.arity(name, args, &[1], "one scalar", span)?;
                 let e = self.scalar(&args[0])?;
-                if name == "kinetic_energy" { self.kinetic.push(e) } else { self.potential.push(e) }
+                if name == "kinetic_energy" {
+                    self.kinetic.push(e)
+                } else {
+                    self.potential.push(e)
+                }
                 Value::Unit
             }
             "gravity" => {
-                self.arity(name, args, &[1], "one vector (the acceleration of gravity, e.g. `-g * N.y`)", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[1],
+                    "one vector (the acceleration of gravity, e.g. `-g * N.y`)",
+                    span,
+                )?;
                 let g = self.vector(&args[0])?;
                 if self.gravity.is_some() {
                     return Err(self.err(span, "gravity is already set; give one field".into()));
@@ -232,7 +323,13 @@ impl Interp<'_> {
                 Value::Unit
             }
             "linear_damper" => {
-                self.arity(name, args, &[2], "(damping, length): a force −c·L̇ along the length L", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[2],
+                    "(damping, length): a force −c·L̇ along the length L",
+                    span,
+                )?;
                 let c = self.scalar(&args[0])?;
                 let l = self.scalar(&args[1])?;
                 self.dampers.push((c, l));
@@ -240,7 +337,11 @@ impl Interp<'_> {
             }
             "linear_spring" => {
                 self.arity(name, args, &[3], "(stiffness, length, rest length)", span)?;
-                let (k, l, l0) = (self.scalar(&args[0])?, self.scalar(&args[1])?, self.scalar(&args[2])?);
+                let (k, l, l0) = (
+                    self.scalar(&args[0])?,
+                    self.scalar(&args[1])?,
+                    self.scalar(&args[2])?,
+                );
                 let ar = a(self);
                 let d = ar.sub(l, l0);
                 let d2 = ar.powi(d, 2);
@@ -273,7 +374,13 @@ impl Interp<'_> {
                 Value::Unit
             }
             "output" => {
-                self.arity(name, args, &[1, 2], "a named scalar, or (\"name\", scalar)", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[1, 2],
+                    "a named scalar, or (\"name\", scalar)",
+                    span,
+                )?;
                 let (oname, e, at) = if args.len() == 2 {
                     let Value::Str(s) = &args[0].value else {
                         return Err(self.kind_err(&args[0], "a name string"));
@@ -286,7 +393,9 @@ impl Interp<'_> {
                     (path_str(&p.path), self.scalar(&args[0])?, args[0].span)
                 };
                 if !is_identifier(&oname) {
-                    return Err(self.err(at, format!("output name `{oname}` must be an identifier")));
+                    return Err(
+                        self.err(at, format!("output name `{oname}` must be an identifier"))
+                    );
                 }
                 if self.outputs.iter().any(|o| o.name == oname) {
                     return Err(self.err(at, format!("output `{oname}` is declared twice")));
@@ -294,12 +403,18 @@ impl Interp<'_> {
                 if self.mech.arena.has_accel(e) {
                     return Err(self.err(at, "an output may not depend on accelerations".into()));
                 }
-                self.outputs.push(Output { name: oname, expr: e });
+                self.outputs.push(Output {
+                    name: oname,
+                    expr: e,
+                });
                 Value::Unit
             }
             "ReferenceFrame::inertial" => {
                 self.arity(name, args, &[0], "no arguments", span)?;
-                let f = self.mech.new_inertial_frame("").map_err(|e| self.err(span, e.0))?;
+                let f = self
+                    .mech
+                    .new_inertial_frame("")
+                    .map_err(|e| self.err(span, e.0))?;
                 Value::Frame(f)
             }
             "ReferenceFrame::orient_axis" => {
@@ -312,7 +427,13 @@ impl Interp<'_> {
                 Value::Point(self.mech.new_fixed_point())
             }
             "Point::new" => {
-                self.arity(name, args, &[0], "no arguments; place it with `set_pos`", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[0],
+                    "no arguments; place it with `set_pos`",
+                    span,
+                )?;
                 Value::Point(self.mech.new_free_point())
             }
             "WrappingSphere::new" => {
@@ -320,18 +441,36 @@ impl Interp<'_> {
                 let r = self.scalar(&args[0])?;
                 let c = self.point(&args[1])?;
                 self.check_radius(r, args[0].span)?;
-                Value::Geometry(Box::new(Geometry::Sphere { radius: r, center: c }))
+                Value::Geometry(Box::new(Geometry::Sphere {
+                    radius: r,
+                    center: c,
+                }))
             }
             "WrappingCylinder::new" => {
-                self.arity(name, args, &[3], "(radius, point on the axis, axis vector)", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[3],
+                    "(radius, point on the axis, axis vector)",
+                    span,
+                )?;
                 let r = self.scalar(&args[0])?;
                 let c = self.point(&args[1])?;
                 let axis = self.vector(&args[2])?;
                 self.check_radius(r, args[0].span)?;
-                if !axis.components().all(|x| self.mech.arena.is_parameter_only(x)) {
-                    return Err(self.err(args[2].span, "the cylinder's axis must be fixed (parameters only)".into()));
+                if !axis
+                    .components()
+                    .all(|x| self.mech.arena.is_parameter_only(x))
+                {
+                    return Err(self.err(
+                        args[2].span,
+                        "the cylinder's axis must be fixed (parameters only)".into(),
+                    ));
                 }
-                let g = self.mech.new_cylinder(r, c, &axis).map_err(|e| self.err(args[2].span, e.0))?;
+                let g = self
+                    .mech
+                    .new_cylinder(r, c, &axis)
+                    .map_err(|e| self.err(args[2].span, e.0))?;
                 Value::Geometry(Box::new(g))
             }
             other => {
@@ -347,7 +486,10 @@ impl Interp<'_> {
     /// SymPy requires a wrapping radius that is a constant: parameters only.
     fn check_radius(&self, r: ExprId, span: Span) -> R<()> {
         if !self.mech.arena.is_parameter_only(r) {
-            return Err(self.err(span, "a wrapping radius must be constant (parameters only)".into()));
+            return Err(self.err(
+                span,
+                "a wrapping radius must be constant (parameters only)".into(),
+            ));
         }
         if let Some(n) = self.mech.arena.as_num(r)
             && n.to_f64() <= 0.0
@@ -360,7 +502,10 @@ impl Interp<'_> {
     fn orient_axis(&mut self, parent: FrameId, axis: &Arg, angle: &Arg, span: Span) -> R<Value> {
         let ax = self.vector(axis)?;
         let th = self.scalar(angle)?;
-        let f = self.mech.orient_axis(parent, &ax, th).map_err(|e| self.err(axis.span, e.0))?;
+        let f = self
+            .mech
+            .orient_axis(parent, &ax, th)
+            .map_err(|e| self.err(axis.span, e.0))?;
         let _ = span;
         Ok(Value::Frame(f))
     }
@@ -381,18 +526,34 @@ impl Interp<'_> {
         self.done(v, m.span())
     }
 
-    fn no_method(&self, on: &str, name: &str, span: Span, known: &[&str]) -> crate::error::Diagnostic {
+    fn no_method(
+        &self,
+        on: &str,
+        name: &str,
+        span: Span,
+        known: &[&str],
+    ) -> crate::error::Diagnostic {
         let mut msg = format!("no method `{name}` on {on}");
         if let Some(s) = suggest(name, known.iter().copied()) {
             msg.push_str(&format!("; did you mean `{s}`?"));
         } else {
-            msg.push_str(&format!("; {on} has {}", known.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")));
+            msg.push_str(&format!(
+                "; {on} has {}",
+                known
+                    .iter()
+                    .map(|k| format!("`{k}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
         }
         self.err(span, msg)
     }
 
     fn scalar_method(&mut self, x: ExprId, name: &str, span: Span, args: &[Arg]) -> R<Value> {
-        const KNOWN: &[&str] = &["sin", "cos", "tan", "asin", "acos", "atan", "exp", "ln", "abs", "sqrt", "powi", "powf", "pow", "atan2", "dt", "diff"];
+        const KNOWN: &[&str] = &[
+            "sin", "cos", "tan", "asin", "acos", "atan", "exp", "ln", "abs", "sqrt", "powi",
+            "powf", "pow", "atan2", "dt", "diff",
+        ];
         if let Some(f) = unary_func(name) {
             self.arity(name, args, &[0], "no arguments", span)?;
             return Ok(Value::Scalar(self.func_scalar(f, x)));
@@ -405,17 +566,35 @@ impl Interp<'_> {
             "powi" | "powf" | "pow" => {
                 self.arity(name, args, &[1], "one exponent", span)?;
                 let e = self.scalar(&args[0])?;
-                if name == "powi" && !self.mech.arena.as_num(e).is_some_and(|n| matches!(n, crate::expr::Num::Rat(r) if r.is_integer())) {
-                    return Err(self.err(args[0].span, "`powi` takes an integer exponent; use `powf` for others".into()));
+                if name == "powi"
+                    && !self
+                        .mech
+                        .arena
+                        .as_num(e)
+                        .is_some_and(|n| matches!(n, crate::expr::Num::Rat(r) if r.is_integer()))
+                {
+                    return Err(self.err(
+                        args[0].span,
+                        "`powi` takes an integer exponent; use `powf` for others".into(),
+                    ));
                 }
                 let r = self.mech.arena.pow(x, e);
                 if self.mech.arena.is_undefined(r) {
-                    return Err(self.err(args[0].span, "this power has no real value (zero to a negative power?)".into()));
+                    return Err(self.err(
+                        args[0].span,
+                        "this power has no real value (zero to a negative power?)".into(),
+                    ));
                 }
                 r
             }
             "atan2" => {
-                self.arity(name, args, &[1], "one scalar (x, as in Rust's `y.atan2(x)`)", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[1],
+                    "one scalar (x, as in Rust's `y.atan2(x)`)",
+                    span,
+                )?;
                 let xx = self.scalar(&args[0])?;
                 self.mech.arena.atan2(x, xx)
             }
@@ -433,7 +612,16 @@ impl Interp<'_> {
     }
 
     fn vector_method(&mut self, v: Vector, name: &str, span: Span, args: &[Arg]) -> R<Value> {
-        const KNOWN: &[&str] = &["dot", "cross", "magnitude", "norm", "normalize", "express", "dt", "diff"];
+        const KNOWN: &[&str] = &[
+            "dot",
+            "cross",
+            "magnitude",
+            "norm",
+            "normalize",
+            "express",
+            "dt",
+            "diff",
+        ];
         Ok(match name {
             "dot" => {
                 self.arity(name, args, &[1], "one vector", span)?;
@@ -465,7 +653,13 @@ impl Interp<'_> {
                 Value::Vector(self.mech.dt(&v, f))
             }
             "diff" => {
-                self.arity(name, args, &[1, 2], "(coordinate) or (coordinate, frame)", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[1, 2],
+                    "(coordinate) or (coordinate, frame)",
+                    span,
+                )?;
                 let i = self.coord_index(&args[0])?;
                 let mut w = v;
                 if let Some(fa) = args.get(1) {
@@ -480,21 +674,38 @@ impl Interp<'_> {
     }
 
     fn frame_method(&mut self, f: FrameId, name: &str, span: Span, args: &[Arg]) -> R<Value> {
-        const KNOWN: &[&str] = &["orient_axis", "orient_body_fixed", "ang_vel_in", "vector", "x", "y", "z"];
+        const KNOWN: &[&str] = &[
+            "orient_axis",
+            "orient_body_fixed",
+            "ang_vel_in",
+            "vector",
+            "x",
+            "y",
+            "z",
+        ];
         Ok(match name {
             "orient_axis" => {
                 self.arity(name, args, &[2], "(axis vector, angle)", span)?;
                 return self.orient_axis(f, &args[0], &args[1], span);
             }
             "orient_body_fixed" => {
-                self.arity(name, args, &[2], "((angle1, angle2, angle3), \"XYZ\")", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[2],
+                    "((angle1, angle2, angle3), \"XYZ\")",
+                    span,
+                )?;
                 let Value::Triple(angles) = args[0].value else {
                     return Err(self.kind_err(&args[0], "three angles `(a, b, c)`"));
                 };
                 let Value::Str(order) = &args[1].value else {
                     return Err(self.kind_err(&args[1], "a rotation order such as \"XYZ\""));
                 };
-                let g = self.mech.orient_body_fixed(f, angles, order).map_err(|e| self.err(args[1].span, e.0))?;
+                let g = self
+                    .mech
+                    .orient_body_fixed(f, angles, order)
+                    .map_err(|e| self.err(args[1].span, e.0))?;
                 Value::Frame(g)
             }
             "ang_vel_in" => {
@@ -510,7 +721,13 @@ impl Interp<'_> {
                 Value::Vector(self.mech.vector_in(f, c))
             }
             "x" | "y" | "z" => {
-                return Err(self.err(span, format!("`{name}` is a unit vector, not a method: write `{}.{name}`", self.mech.frame_name(f))));
+                return Err(self.err(
+                    span,
+                    format!(
+                        "`{name}` is a unit vector, not a method: write `{}.{name}`",
+                        self.mech.frame_name(f)
+                    ),
+                ));
             }
             _ => return Err(self.no_method("a frame", name, span, KNOWN)),
         })
@@ -525,16 +742,28 @@ impl Interp<'_> {
                 Value::Point(self.mech.locate(p, v))
             }
             "set_pos" => {
-                self.arity(name, args, &[2], "(other point, position vector from it)", span)?;
+                self.arity(
+                    name,
+                    args,
+                    &[2],
+                    "(other point, position vector from it)",
+                    span,
+                )?;
                 let from = self.point(&args[0])?;
                 let v = self.vector(&args[1])?;
-                self.mech.set_pos(p, from, v).map_err(|e| self.err(span, e.0))?;
+                self.mech
+                    .set_pos(p, from, v)
+                    .map_err(|e| self.err(span, e.0))?;
                 Value::Unit
             }
             "pos_from" => {
                 self.arity(name, args, &[1], "one point", span)?;
                 let from = self.point(&args[0])?;
-                Value::Vector(self.mech.pos_from(p, from).map_err(|e| self.err(span, e.0))?)
+                Value::Vector(
+                    self.mech
+                        .pos_from(p, from)
+                        .map_err(|e| self.err(span, e.0))?,
+                )
             }
             "vel" => {
                 self.arity(name, args, &[1], "the inertial frame", span)?;
@@ -546,7 +775,11 @@ impl Interp<'_> {
     }
 
     fn geometry_method(&mut self, g: &Geometry, name: &str, span: Span, args: &[Arg]) -> R<Value> {
-        const KNOWN: &[&str] = &["point_on_surface", "geodesic_length", "geodesic_end_vectors"];
+        const KNOWN: &[&str] = &[
+            "point_on_surface",
+            "geodesic_length",
+            "geodesic_end_vectors",
+        ];
         let radius = match g {
             Geometry::Sphere { radius, .. } | Geometry::Cylinder { radius, .. } => *radius,
         };
@@ -554,21 +787,34 @@ impl Interp<'_> {
             "point_on_surface" => {
                 self.arity(name, args, &[1], "one point", span)?;
                 let p = self.point(&args[0])?;
-                let r = self.mech.surface_residual(g, p).map_err(|e| self.err(args[0].span, e.0))?;
+                let r = self
+                    .mech
+                    .surface_residual(g, p)
+                    .map_err(|e| self.err(args[0].span, e.0))?;
                 Value::Condition(r, CondKind::Zero)
             }
             "geodesic_length" | "geodesic_end_vectors" => {
                 self.arity(name, args, &[2], "two points on the surface", span)?;
                 let (p1, p2) = (self.point(&args[0])?, self.point(&args[1])?);
                 for (p, a) in [(p1, &args[0]), (p2, &args[1])] {
-                    let r = self.mech.surface_residual(g, p).map_err(|e| self.err(a.span, e.0))?;
+                    let r = self
+                        .mech
+                        .surface_residual(g, p)
+                        .map_err(|e| self.err(a.span, e.0))?;
                     let what = format!("point `{}` of the {}", snippet(&a.expr), g.kind());
                     self.require_on_surface(r, radius, &what, a.span)?;
                 }
                 if name == "geodesic_length" {
-                    Value::Scalar(self.mech.geodesic_length(g, p1, p2).map_err(|e| self.err(span, e.0))?)
+                    Value::Scalar(
+                        self.mech
+                            .geodesic_length(g, p1, p2)
+                            .map_err(|e| self.err(span, e.0))?,
+                    )
                 } else {
-                    let (a, b) = self.mech.geodesic_end_vectors(g, p1, p2).map_err(|e| self.err(span, e.0))?;
+                    let (a, b) = self
+                        .mech
+                        .geodesic_end_vectors(g, p1, p2)
+                        .map_err(|e| self.err(span, e.0))?;
                     Value::Tuple(vec![Value::Vector(a), Value::Vector(b)])
                 }
             }
@@ -579,6 +825,7 @@ impl Interp<'_> {
 
 fn is_identifier(s: &str) -> bool {
     let mut cs = s.chars();
-    cs.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_') && cs.all(|c| c.is_ascii_alphanumeric() || c == '_')
+    cs.next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && cs.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
-

@@ -8,7 +8,7 @@ use syn::spanned::Spanned;
 
 use super::value::{CondKind, Value};
 use crate::error::Diagnostic;
-use crate::expr::{ExprId, Func, Inputs, Evaluator, Symbol};
+use crate::expr::{Evaluator, ExprId, Func, Inputs, Symbol};
 use crate::lagrange::lagranges_equations;
 use crate::mechanics::{FrameId, Mechanics, PointId, RigidBody, Vector};
 use crate::model::{Constraint, Coordinate, Model, Output, Parameter};
@@ -86,22 +86,33 @@ impl Interp<'_> {
                 self.expr(e)?;
                 Ok(())
             }
-            syn::Stmt::Item(item) => {
-                Err(self.err(item.span(), "items (fn, use, struct, …) are not part of the model language; write statements".into()))
-            }
+            syn::Stmt::Item(item) => Err(self.err(
+                item.span(),
+                "items (fn, use, struct, …) are not part of the model language; write statements"
+                    .into(),
+            )),
             syn::Stmt::Macro(m) => Err(self.err(
                 m.mac.path.span(),
-                format!("macros are not part of the model language (found `{}!`)", path_str(&m.mac.path)),
+                format!(
+                    "macros are not part of the model language (found `{}!`)",
+                    path_str(&m.mac.path)
+                ),
             )),
         }
     }
 
     fn local(&mut self, local: &syn::Local) -> R<()> {
         let Some(init) = &local.init else {
-            return Err(self.err(local.pat.span(), "a `let` in a model needs a value: `let name = …;`".into()));
+            return Err(self.err(
+                local.pat.span(),
+                "a `let` in a model needs a value: `let name = …;`".into(),
+            ));
         };
         if let Some((else_tok, _)) = &init.diverge {
-            return Err(self.err(else_tok.span(), "`let … else` is not part of the model language".into()));
+            return Err(self.err(
+                else_tok.span(),
+                "`let … else` is not part of the model language".into(),
+            ));
         }
         match &local.pat {
             syn::Pat::Ident(pi) => {
@@ -116,19 +127,31 @@ impl Interp<'_> {
             syn::Pat::Tuple(pt) => {
                 let value = self.expr(&init.expr)?;
                 let Value::Tuple(items) = value else {
-                    return Err(self.err(init.expr.span(), format!("expected a tuple to destructure, found {}", value.kind())));
+                    return Err(self.err(
+                        init.expr.span(),
+                        format!("expected a tuple to destructure, found {}", value.kind()),
+                    ));
                 };
                 if items.len() != pt.elems.len() {
                     return Err(self.err(
                         pt.span(),
-                        format!("the pattern has {} names but the value has {} parts", pt.elems.len(), items.len()),
+                        format!(
+                            "the pattern has {} names but the value has {} parts",
+                            pt.elems.len(),
+                            items.len()
+                        ),
                     ));
                 }
                 for (p, v) in pt.elems.iter().zip(items) {
                     match p {
                         syn::Pat::Ident(pi) => self.bind(&pi.ident.to_string(), v),
                         syn::Pat::Wild(_) => {}
-                        other => return Err(self.err(other.span(), "expected a name or `_` in the tuple pattern".into())),
+                        other => {
+                            return Err(self.err(
+                                other.span(),
+                                "expected a name or `_` in the tuple pattern".into(),
+                            ));
+                        }
                     }
                 }
                 Ok(())
@@ -137,8 +160,14 @@ impl Interp<'_> {
                 self.expr(&init.expr)?;
                 Ok(())
             }
-            syn::Pat::Type(pt) => Err(self.err(pt.ty.span(), "type annotations are not part of the model language; write `let name = …;`".into())),
-            other => Err(self.err(other.span(), "expected a name, a tuple of names or `_` after `let`".into())),
+            syn::Pat::Type(pt) => Err(self.err(
+                pt.ty.span(),
+                "type annotations are not part of the model language; write `let name = …;`".into(),
+            )),
+            other => Err(self.err(
+                other.span(),
+                "expected a name, a tuple of names or `_` after `let`".into(),
+            )),
         }
     }
 
@@ -149,8 +178,20 @@ impl Interp<'_> {
         {
             let f = path_str(&p.path);
             if f == "coordinate" || f == "parameter" {
-                self.declare(name, name_span, if f == "coordinate" { "a coordinate" } else { "a parameter" })?;
-                return if f == "coordinate" { self.coordinate(name, call) } else { self.parameter(name, call) };
+                self.declare(
+                    name,
+                    name_span,
+                    if f == "coordinate" {
+                        "a coordinate"
+                    } else {
+                        "a parameter"
+                    },
+                )?;
+                return if f == "coordinate" {
+                    self.coordinate(name, call)
+                } else {
+                    self.parameter(name, call)
+                };
             }
         }
         let v = self.expr(init)?;
@@ -165,7 +206,14 @@ impl Interp<'_> {
     fn declare(&mut self, name: &str, span: Span, kind: &'static str) -> R<()> {
         if let Some((prev, at)) = self.declared.get(name) {
             let s = at.start();
-            return Err(self.err(span, format!("`{name}` is already declared as {prev} (at {}:{})", s.line, s.column + 1)));
+            return Err(self.err(
+                span,
+                format!(
+                    "`{name}` is already declared as {prev} (at {}:{})",
+                    s.line,
+                    s.column + 1
+                ),
+            ));
         }
         self.declared.insert(name.to_string(), (kind, span));
         Ok(())
@@ -180,21 +228,44 @@ impl Interp<'_> {
     fn coordinate(&mut self, name: &str, call: &syn::ExprCall) -> R<Value> {
         let args: Vec<&syn::Expr> = call.args.iter().collect();
         if args.len() > 2 {
-            return Err(self.err(call.span(), format!("`coordinate` takes (initial value, initial speed), got {} arguments", args.len())));
+            return Err(self.err(
+                call.span(),
+                format!(
+                    "`coordinate` takes (initial value, initial speed), got {} arguments",
+                    args.len()
+                ),
+            ));
         }
         let mut init = [0.0; 2];
         for (i, a) in args.iter().enumerate() {
-            init[i] = self.constant(a, if i == 0 { "the initial value" } else { "the initial speed" })?;
+            init[i] = self.constant(
+                a,
+                if i == 0 {
+                    "the initial value"
+                } else {
+                    "the initial speed"
+                },
+            )?;
         }
         let q = self.mech.arena.new_coord(name);
-        self.coordinates.push(Coordinate { name: name.to_string(), initial_value: init[0], initial_speed: init[1] });
+        self.coordinates.push(Coordinate {
+            name: name.to_string(),
+            initial_value: init[0],
+            initial_speed: init[1],
+        });
         Ok(Value::Scalar(q))
     }
 
     fn parameter(&mut self, name: &str, call: &syn::ExprCall) -> R<Value> {
         let args: Vec<&syn::Expr> = call.args.iter().collect();
         if args.len() != 1 {
-            return Err(self.err(call.span(), format!("`parameter` takes one default value (a number or [x, y, z]), got {} arguments", args.len())));
+            return Err(self.err(
+                call.span(),
+                format!(
+                    "`parameter` takes one default value (a number or [x, y, z]), got {} arguments",
+                    args.len()
+                ),
+            ));
         }
         let arg = args[0];
         if let syn::Expr::Array(_) | syn::Expr::Tuple(_) = strip_paren(arg) {
@@ -204,20 +275,29 @@ impl Interp<'_> {
                 _ => unreachable!("matched above"),
             };
             if elems.len() != 3 {
-                return Err(self.err(arg.span(), format!("a vector parameter has 3 components, found {}", elems.len())));
+                return Err(self.err(
+                    arg.span(),
+                    format!("a vector parameter has 3 components, found {}", elems.len()),
+                ));
             }
             let mut ids = [self.mech.arena.zero(); 3];
             for (k, e) in elems.iter().enumerate() {
                 let d = self.constant(e, "a default component")?;
                 let pname = format!("{name}_{}", ["x", "y", "z"][k]);
                 ids[k] = self.mech.arena.new_param(&pname);
-                self.parameters.push(Parameter { name: pname, default: d });
+                self.parameters.push(Parameter {
+                    name: pname,
+                    default: d,
+                });
             }
             return Ok(Value::Triple(ids));
         }
         let d = self.constant(arg, "the default value")?;
         let p = self.mech.arena.new_param(name);
-        self.parameters.push(Parameter { name: name.to_string(), default: d });
+        self.parameters.push(Parameter {
+            name: name.to_string(),
+            default: d,
+        });
         Ok(Value::Scalar(p))
     }
 
@@ -225,7 +305,14 @@ impl Interp<'_> {
     fn constant(&mut self, e: &syn::Expr, what: &str) -> R<f64> {
         let v = self.expr(e)?;
         if let Value::Scalar(x) = v {
-            if self.mech.arena.is_parameter_only(x) && self.mech.arena.reachable(&[x]).iter().all(|n| !matches!(self.mech.arena.node(*n), crate::expr::Node::Sym(_))) {
+            if self.mech.arena.is_parameter_only(x)
+                && self
+                    .mech
+                    .arena
+                    .reachable(&[x])
+                    .iter()
+                    .all(|n| !matches!(self.mech.arena.node(*n), crate::expr::Node::Sym(_)))
+            {
                 let val = Evaluator::new(&self.mech.arena, &[x]).eval(&Inputs::default())[0];
                 if val.is_finite() {
                     return Ok(val);
@@ -233,7 +320,10 @@ impl Interp<'_> {
             }
             return Err(self.err(e.span(), format!("{what} must be a number")));
         }
-        Err(self.err(e.span(), format!("{what} must be a number, found {}", v.kind())))
+        Err(self.err(
+            e.span(),
+            format!("{what} must be a number, found {}", v.kind()),
+        ))
     }
 
     // ----- expressions -----
@@ -242,7 +332,10 @@ impl Interp<'_> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
             self.depth = 0;
-            return Err(self.err(e.span(), format!("expression nested more than {MAX_DEPTH} deep")));
+            return Err(self.err(
+                e.span(),
+                format!("expression nested more than {MAX_DEPTH} deep"),
+            ));
         }
         let r = self.expr_inner(e);
         self.depth = self.depth.saturating_sub(1);
@@ -263,14 +356,41 @@ impl Interp<'_> {
             syn::Expr::Field(f) => self.field(f),
             syn::Expr::Tuple(t) => self.sequence(t.elems.iter(), t.span()),
             syn::Expr::Array(a) => self.sequence(a.elems.iter(), a.span()),
-            syn::Expr::ForLoop(f) => Err(self.err(f.for_token.span(), "loops are not part of the model language: write each statement out".into())),
-            syn::Expr::While(w) => Err(self.err(w.while_token.span(), "loops are not part of the model language: write each statement out".into())),
-            syn::Expr::Loop(l) => Err(self.err(l.loop_token.span(), "loops are not part of the model language: write each statement out".into())),
-            syn::Expr::Closure(c) => Err(self.err(c.or1_token.span(), "closures are not part of the model language".into())),
-            syn::Expr::If(i) => Err(self.err(i.if_token.span(), "`if` is not part of the model language; use `piecewise(cond, a, b)`".into())),
-            syn::Expr::Assign(a) => Err(self.err(a.eq_token.span(), "assignment is not part of the model language; bind a new name with `let`".into())),
-            syn::Expr::Macro(m) => Err(self.err(m.mac.path.span(), format!("macros are not part of the model language (found `{}!`)", path_str(&m.mac.path)))),
-            other => Err(self.err(other.span(), format!("unsupported syntax in a model: `{}`", snippet(other)))),
+            syn::Expr::ForLoop(f) => Err(self.err(
+                f.for_token.span(),
+                "loops are not part of the model language: write each statement out".into(),
+            )),
+            syn::Expr::While(w) => Err(self.err(
+                w.while_token.span(),
+                "loops are not part of the model language: write each statement out".into(),
+            )),
+            syn::Expr::Loop(l) => Err(self.err(
+                l.loop_token.span(),
+                "loops are not part of the model language: write each statement out".into(),
+            )),
+            syn::Expr::Closure(c) => Err(self.err(
+                c.or1_token.span(),
+                "closures are not part of the model language".into(),
+            )),
+            syn::Expr::If(i) => Err(self.err(
+                i.if_token.span(),
+                "`if` is not part of the model language; use `piecewise(cond, a, b)`".into(),
+            )),
+            syn::Expr::Assign(a) => Err(self.err(
+                a.eq_token.span(),
+                "assignment is not part of the model language; bind a new name with `let`".into(),
+            )),
+            syn::Expr::Macro(m) => Err(self.err(
+                m.mac.path.span(),
+                format!(
+                    "macros are not part of the model language (found `{}!`)",
+                    path_str(&m.mac.path)
+                ),
+            )),
+            other => Err(self.err(
+                other.span(),
+                format!("unsupported syntax in a model: `{}`", snippet(other)),
+            )),
         }
     }
 
@@ -299,7 +419,12 @@ impl Interp<'_> {
             return Ok(v.clone());
         }
         match name.as_str() {
-            "PI" | "pi" | "std::f64::consts::PI" | "f64::consts::PI" | "consts::PI" | "core::f64::consts::PI" => {
+            "PI"
+            | "pi"
+            | "std::f64::consts::PI"
+            | "f64::consts::PI"
+            | "consts::PI"
+            | "core::f64::consts::PI" => {
                 return Ok(Value::Scalar(self.mech.arena.float(std::f64::consts::PI)));
             }
             "TAU" | "std::f64::consts::TAU" | "f64::consts::TAU" => {
@@ -316,13 +441,26 @@ impl Interp<'_> {
         Err(self.err(p.span(), msg))
     }
 
-    fn sequence<'b>(&mut self, elems: impl Iterator<Item = &'b syn::Expr>, _span: Span) -> R<Value> {
+    fn sequence<'b>(
+        &mut self,
+        elems: impl Iterator<Item = &'b syn::Expr>,
+        _span: Span,
+    ) -> R<Value> {
         let mut vals = Vec::new();
         for e in elems {
             vals.push(self.expr(e)?);
         }
         if vals.len() == 3 && vals.iter().all(|v| matches!(v, Value::Scalar(_))) {
-            let ids: Vec<ExprId> = vals.iter().map(|v| if let Value::Scalar(x) = v { *x } else { unreachable!("checked scalar") }).collect();
+            let ids: Vec<ExprId> = vals
+                .iter()
+                .map(|v| {
+                    if let Value::Scalar(x) = v {
+                        *x
+                    } else {
+                        unreachable!("checked scalar")
+                    }
+                })
+                .collect();
             return Ok(Value::Triple([ids[0], ids[1], ids[2]]));
         }
         Ok(Value::Tuple(vals))
@@ -336,9 +474,14 @@ impl Interp<'_> {
                 Ok(Value::Scalar(r))
             }
             (syn::UnOp::Neg(_), Value::Vector(v)) => Ok(Value::Vector(self.mech.neg(&v))),
-            (syn::UnOp::Neg(_), Value::Triple(t)) => Ok(Value::Triple(t.map(|x| self.mech.arena.neg(x)))),
+            (syn::UnOp::Neg(_), Value::Triple(t)) => {
+                Ok(Value::Triple(t.map(|x| self.mech.arena.neg(x))))
+            }
             (syn::UnOp::Deref(_), v) => Ok(v),
-            (op, v) => Err(self.err(op.span(), format!("this operator does not apply to {}", v.kind()))),
+            (op, v) => Err(self.err(
+                op.span(),
+                format!("this operator does not apply to {}", v.kind()),
+            )),
         }
     }
 
@@ -360,7 +503,8 @@ impl Interp<'_> {
             }
             (B::Add(_), Value::Vector(x), Value::Vector(y)) => Value::Vector(self.mech.add(&x, &y)),
             (B::Sub(_), Value::Vector(x), Value::Vector(y)) => Value::Vector(self.mech.sub(&x, &y)),
-            (B::Mul(_), Value::Scalar(s), Value::Vector(v)) | (B::Mul(_), Value::Vector(v), Value::Scalar(s)) => {
+            (B::Mul(_), Value::Scalar(s), Value::Vector(v))
+            | (B::Mul(_), Value::Vector(v), Value::Scalar(s)) => {
                 Value::Vector(self.mech.scale(&v, s))
             }
             (B::Div(_), Value::Vector(v), Value::Scalar(s)) => {
@@ -370,13 +514,26 @@ impl Interp<'_> {
                 let r = a.recip(s);
                 Value::Vector(self.mech.scale(&v, r))
             }
-            (B::Gt(_), Value::Scalar(x), Value::Scalar(y)) => Value::Condition(a.sub(x, y), CondKind::Positive),
-            (B::Lt(_), Value::Scalar(x), Value::Scalar(y)) => Value::Condition(a.sub(y, x), CondKind::Positive),
-            (B::Ge(_), Value::Scalar(x), Value::Scalar(y)) => Value::Condition(a.sub(x, y), CondKind::NonNegative),
-            (B::Le(_), Value::Scalar(x), Value::Scalar(y)) => Value::Condition(a.sub(y, x), CondKind::NonNegative),
-            (B::Eq(_), Value::Scalar(x), Value::Scalar(y)) => Value::Condition(a.sub(x, y), CondKind::Zero),
+            (B::Gt(_), Value::Scalar(x), Value::Scalar(y)) => {
+                Value::Condition(a.sub(x, y), CondKind::Positive)
+            }
+            (B::Lt(_), Value::Scalar(x), Value::Scalar(y)) => {
+                Value::Condition(a.sub(y, x), CondKind::Positive)
+            }
+            (B::Ge(_), Value::Scalar(x), Value::Scalar(y)) => {
+                Value::Condition(a.sub(x, y), CondKind::NonNegative)
+            }
+            (B::Le(_), Value::Scalar(x), Value::Scalar(y)) => {
+                Value::Condition(a.sub(y, x), CondKind::NonNegative)
+            }
+            (B::Eq(_), Value::Scalar(x), Value::Scalar(y)) => {
+                Value::Condition(a.sub(x, y), CondKind::Zero)
+            }
             (B::Mul(_), Value::Vector(_), Value::Vector(_)) => {
-                return Err(self.err(span, "cannot multiply two vectors with `*`; use `dot` or `cross`".into()));
+                return Err(self.err(
+                    span,
+                    "cannot multiply two vectors with `*`; use `dot` or `cross`".into(),
+                ));
             }
             (op, l, r) => {
                 let opname = snippet(op);
@@ -384,10 +541,19 @@ impl Interp<'_> {
                     (Value::Vector(_), Value::Scalar(_)) | (Value::Scalar(_), Value::Vector(_)) => {
                         "; a vector cannot stand where a scalar belongs (take `.magnitude()` or a `dot` product)"
                     }
-                    (Value::Triple(_), _) | (_, Value::Triple(_)) => "; give the components a frame with `N.vector([x, y, z])`",
+                    (Value::Triple(_), _) | (_, Value::Triple(_)) => {
+                        "; give the components a frame with `N.vector([x, y, z])`"
+                    }
                     _ => "",
                 };
-                return Err(self.err(span, format!("`{opname}` does not apply to {} and {}{hint}", l.kind(), r.kind())));
+                return Err(self.err(
+                    span,
+                    format!(
+                        "`{opname}` does not apply to {} and {}{hint}",
+                        l.kind(),
+                        r.kind()
+                    ),
+                ));
             }
         };
         self.check_defined(&out, b.span())?;
@@ -417,7 +583,12 @@ impl Interp<'_> {
                     "x" => 0,
                     "y" => 1,
                     "z" => 2,
-                    other => return Err(self.err(id.span(), format!("a frame has unit vectors `x`, `y` and `z`, not `{other}`"))),
+                    other => {
+                        return Err(self.err(
+                            id.span(),
+                            format!("a frame has unit vectors `x`, `y` and `z`, not `{other}`"),
+                        ));
+                    }
                 };
                 Ok(Value::Vector(self.mech.unit_vector(fr, axis)))
             }
@@ -429,7 +600,10 @@ impl Interp<'_> {
                 .get(i.index as usize)
                 .map(|x| Value::Scalar(*x))
                 .ok_or_else(|| self.err(i.span, "a 3-tuple has parts 0, 1 and 2".into())),
-            (m, v) => Err(self.err(m.span(), format!("no field `{}` on {}", snippet(m), v.kind()))),
+            (m, v) => Err(self.err(
+                m.span(),
+                format!("no field `{}` on {}", snippet(m), v.kind()),
+            )),
         }
     }
 
@@ -451,7 +625,13 @@ impl Interp<'_> {
     /// of them means an identity; zero only at the defaults makes it a
     /// constraint checked whenever the model is evaluated; nonzero at the
     /// defaults is an error here.
-    pub fn require_on_surface(&mut self, residual: ExprId, radius: ExprId, what: &str, span: Span) -> R<()> {
+    pub fn require_on_surface(
+        &mut self,
+        residual: ExprId,
+        radius: ExprId,
+        what: &str,
+        span: Span,
+    ) -> R<()> {
         if self.mech.arena.is_zero(residual) {
             return Ok(());
         }
@@ -460,7 +640,11 @@ impl Interp<'_> {
         let defaults: Vec<f64> = self.parameters.iter().map(|p| p.default).collect();
         let q0: Vec<f64> = self.coordinates.iter().map(|c| c.initial_value).collect();
         let close = |v: &[f64]| v[0].abs() <= 1e-9 * v[1].abs().max(1.0);
-        let at_default = ev.eval(&Inputs { params: &defaults, q: &q0, ..Default::default() });
+        let at_default = ev.eval(&Inputs {
+            params: &defaults,
+            q: &q0,
+            ..Default::default()
+        });
         if !close(&at_default) {
             return Err(self.err(
                 span,
@@ -470,9 +654,25 @@ impl Interp<'_> {
         let mut finite = 0;
         let mut identity = true;
         for _ in 0..16 {
-            let params: Vec<f64> = defaults.iter().map(|d| if *d == 0.0 { self.next_unit() - 0.5 } else { d * (0.5 + self.next_unit()) }).collect();
-            let q: Vec<f64> = q0.iter().map(|x| x + 3.0 * (self.next_unit() - 0.5)).collect();
-            let v = ev.eval(&Inputs { params: &params, q: &q, ..Default::default() });
+            let params: Vec<f64> = defaults
+                .iter()
+                .map(|d| {
+                    if *d == 0.0 {
+                        self.next_unit() - 0.5
+                    } else {
+                        d * (0.5 + self.next_unit())
+                    }
+                })
+                .collect();
+            let q: Vec<f64> = q0
+                .iter()
+                .map(|x| x + 3.0 * (self.next_unit() - 0.5))
+                .collect();
+            let v = ev.eval(&Inputs {
+                params: &params,
+                q: &q,
+                ..Default::default()
+            });
             if v.iter().all(|x| x.is_finite()) {
                 finite += 1;
                 identity &= close(&v);
@@ -481,7 +681,12 @@ impl Interp<'_> {
         if identity && finite >= 4 {
             return Ok(());
         }
-        self.constraints.push(Constraint { description: format!("{what} must lie on the surface"), expr: residual, kind: CondKind::Zero, scale: Some(rr) });
+        self.constraints.push(Constraint {
+            description: format!("{what} must lie on the surface"),
+            expr: residual,
+            kind: CondKind::Zero,
+            scale: Some(rr),
+        });
         Ok(())
     }
 
@@ -492,7 +697,12 @@ impl Interp<'_> {
         if self.coordinates.is_empty() {
             return Err(self.err(name_span, "a model needs at least one generalized coordinate: `let q = coordinate(0.0, 0.0);`".into()));
         }
-        let needs_frame = self.particles.first().map(|p| p.2).or(self.bodies.first().map(|b| b.1)).or(self.forces.first().map(|f| f.2));
+        let needs_frame = self
+            .particles
+            .first()
+            .map(|p| p.2)
+            .or(self.bodies.first().map(|b| b.1))
+            .or(self.forces.first().map(|f| f.2));
         let n_frame = match (self.mech.inertial_frame(), needs_frame) {
             (Some(f), _) => Some(f),
             (None, Some(span)) => {
@@ -505,10 +715,16 @@ impl Interp<'_> {
         let gravity = self.gravity.clone();
         for (p, m, span) in self.particles.clone() {
             let n = n_frame.expect("checked above");
-            let t = self.mech.particle_kinetic_energy(p, m, n).map_err(|e| self.err(span, e.0))?;
+            let t = self
+                .mech
+                .particle_kinetic_energy(p, m, n)
+                .map_err(|e| self.err(span, e.0))?;
             t_terms.push(t);
             if let Some((g, gspan)) = &gravity {
-                let r = self.mech.pos_from_fixed(p).map_err(|e| self.err(*gspan, e.0))?;
+                let r = self
+                    .mech
+                    .pos_from_fixed(p)
+                    .map_err(|e| self.err(*gspan, e.0))?;
                 let gr = self.mech.dot(g, &r);
                 let v = self.mech.arena.mul2(m, gr);
                 v_terms.push(self.mech.arena.neg(v));
@@ -516,10 +732,16 @@ impl Interp<'_> {
         }
         for (b, span) in self.bodies.clone() {
             let n = n_frame.expect("checked above");
-            let t = self.mech.body_kinetic_energy(&b, n).map_err(|e| self.err(span, e.0))?;
+            let t = self
+                .mech
+                .body_kinetic_energy(&b, n)
+                .map_err(|e| self.err(span, e.0))?;
             t_terms.push(t);
             if let Some((g, gspan)) = &gravity {
-                let r = self.mech.pos_from_fixed(b.center).map_err(|e| self.err(*gspan, e.0))?;
+                let r = self
+                    .mech
+                    .pos_from_fixed(b.center)
+                    .map_err(|e| self.err(*gspan, e.0))?;
                 let gr = self.mech.dot(g, &r);
                 let v = self.mech.arena.mul2(b.mass, gr);
                 v_terms.push(self.mech.arena.neg(v));
@@ -585,7 +807,11 @@ impl Interp<'_> {
 }
 
 pub(super) fn path_str(p: &syn::Path) -> String {
-    p.segments.iter().map(|s| s.ident.to_string()).collect::<Vec<_>>().join("::")
+    p.segments
+        .iter()
+        .map(|s| s.ident.to_string())
+        .collect::<Vec<_>>()
+        .join("::")
 }
 
 pub(super) fn strip_paren(e: &syn::Expr) -> &syn::Expr {
@@ -598,7 +824,11 @@ pub(super) fn strip_paren(e: &syn::Expr) -> &syn::Expr {
 /// A short rendering of some syntax, for messages.
 pub(super) fn snippet(t: &impl quote::ToTokens) -> String {
     let s = t.to_token_stream().to_string();
-    if s.chars().count() > 40 { format!("{}…", s.chars().take(40).collect::<String>()) } else { s }
+    if s.chars().count() > 40 {
+        format!("{}…", s.chars().take(40).collect::<String>())
+    } else {
+        s
+    }
 }
 
 /// The closest known name, when close enough to be a likely typo.
@@ -619,7 +849,9 @@ fn levenshtein(a: &str, b: &str) -> usize {
     for (i, ca) in a.chars().enumerate() {
         let mut cur = vec![i + 1; b.len() + 1];
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
         }
         prev = cur;
     }

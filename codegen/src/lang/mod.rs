@@ -50,22 +50,43 @@ pub fn parse_model(source: &str, file: &str) -> Result<Model, Diagnostic> {
         _ => None,
     });
     let Some(func) = fns.next() else {
-        let span = parsed.items.first().map(syn::spanned::Spanned::span).unwrap_or_else(Span::call_site);
-        return Err(mk(span, "expected a model: a function such as `fn my_model() { … }`".into()));
+        let span = parsed
+            .items
+            .first()
+            .map(syn::spanned::Spanned::span)
+            .unwrap_or_else(Span::call_site);
+        return Err(mk(
+            span,
+            "expected a model: a function such as `fn my_model() { … }`".into(),
+        ));
     };
     if let Some(extra) = fns.next() {
-        return Err(mk(extra.sig.ident.span(), "a model file holds one model function; found a second".into()));
+        return Err(mk(
+            extra.sig.ident.span(),
+            "a model file holds one model function; found a second".into(),
+        ));
     }
     if let Some(other) = parsed.items.iter().find(|i| !matches!(i, syn::Item::Fn(_))) {
-        return Err(mk(syn::spanned::Spanned::span(other), "only the model function may stand in a model file".into()));
+        return Err(mk(
+            syn::spanned::Spanned::span(other),
+            "only the model function may stand in a model file".into(),
+        ));
     }
     interp::interpret(func, &|span, msg| mk(span, msg), file)
 }
 
 /// Derives a model from an already parsed function (the attribute macro's path).
-pub fn model_from_fn(func: &syn::ItemFn, file: &str, source: Option<&str>) -> Result<Model, Diagnostic> {
+pub fn model_from_fn(
+    func: &syn::ItemFn,
+    file: &str,
+    source: Option<&str>,
+) -> Result<Model, Diagnostic> {
     let src = source.unwrap_or("");
-    interp::interpret(func, &|span, msg| make_diagnostic(src, file, span, msg), file)
+    interp::interpret(
+        func,
+        &|span, msg| make_diagnostic(src, file, span, msg),
+        file,
+    )
 }
 
 fn make_diagnostic(source: &str, file: &str, span: Span, message: String) -> Diagnostic {
@@ -73,13 +94,21 @@ fn make_diagnostic(source: &str, file: &str, span: Span, message: String) -> Dia
     let end = span.end();
     let line = start.line.max(1);
     let column = start.column + 1;
-    let width = if end.line == start.line { end.column.saturating_sub(start.column).max(1) } else { 1 };
+    let width = if end.line == start.line {
+        end.column.saturating_sub(start.column).max(1)
+    } else {
+        1
+    };
     Diagnostic {
         file: file.to_string(),
         line,
         column,
         message,
-        source_line: source.lines().nth(line - 1).map(str::to_string).filter(|_| start.line > 0),
+        source_line: source
+            .lines()
+            .nth(line - 1)
+            .map(str::to_string)
+            .filter(|_| start.line > 0),
         width,
         span,
     }

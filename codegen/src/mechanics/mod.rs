@@ -12,8 +12,8 @@ use std::collections::HashMap;
 
 use crate::expr::{Arena, ExprId, Func, Symbol};
 
-pub use frame::{FrameId, Mat3};
 pub(crate) use frame::Frame;
+pub use frame::{FrameId, Mat3};
 pub use vector::Vector;
 
 #[derive(Copy, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
@@ -75,7 +75,12 @@ impl Mechanics {
         let id = FrameId(self.frames.len() as u32);
         let dcm = frame::identity(&mut self.arena);
         let z = self.arena.zero();
-        self.frames.push(Frame { name: name.to_string(), parent: None, dcm, omega: [z; 3] });
+        self.frames.push(Frame {
+            name: name.to_string(),
+            parent: None,
+            dcm,
+            omega: [z; 3],
+        });
         self.inertial = Some(id);
         Ok(id)
     }
@@ -93,7 +98,12 @@ impl Mechanics {
 
     /// A new frame rotated from `parent` by `angle` about `axis` (right-hand
     /// rule), as SymPy's `child.orient_axis(parent, axis, angle)`.
-    pub fn orient_axis(&mut self, parent: FrameId, axis: &Vector, angle: ExprId) -> MechResult<FrameId> {
+    pub fn orient_axis(
+        &mut self,
+        parent: FrameId,
+        axis: &Vector,
+        angle: ExprId,
+    ) -> MechResult<FrameId> {
         if axis.is_zero_vector() {
             return Err(MechError("the rotation axis is the zero vector".into()));
         }
@@ -110,20 +120,32 @@ impl Mechanics {
         let rate = self.arena.time_derivative(angle);
         let omega = k.map(|c| self.arena.mul2(rate, c));
         let id = FrameId(self.frames.len() as u32);
-        self.frames.push(Frame { name: String::new(), parent: Some(parent), dcm, omega });
+        self.frames.push(Frame {
+            name: String::new(),
+            parent: Some(parent),
+            dcm,
+            omega,
+        });
         Ok(id)
     }
 
     /// Body-fixed rotations: about the parent's first axis, then the new
     /// frame's second, then the newer frame's third (`"XYZ"`, `"ZXZ"`, …).
-    pub fn orient_body_fixed(&mut self, parent: FrameId, angles: [ExprId; 3], order: &str) -> MechResult<FrameId> {
+    pub fn orient_body_fixed(
+        &mut self,
+        parent: FrameId,
+        angles: [ExprId; 3],
+        order: &str,
+    ) -> MechResult<FrameId> {
         let axes: Vec<usize> = order
             .chars()
             .map(|c| match c.to_ascii_uppercase() {
                 'X' | '1' => Ok(0),
                 'Y' | '2' => Ok(1),
                 'Z' | '3' => Ok(2),
-                _ => Err(MechError(format!("rotation order `{order}` must use the letters X, Y, Z or digits 1, 2, 3"))),
+                _ => Err(MechError(format!(
+                    "rotation order `{order}` must use the letters X, Y, Z or digits 1, 2, 3"
+                ))),
             })
             .collect::<MechResult<_>>()?;
         if axes.len() != 3 || axes[0] == axes[1] || axes[1] == axes[2] {
@@ -184,7 +206,10 @@ impl Mechanics {
         let up_to = self.ancestors(to);
         // Frames all descend from the one inertial frame, so a common
         // ancestor always exists.
-        let common = *up_from.iter().find(|f| up_to.contains(f)).expect("frames share a root");
+        let common = *up_from
+            .iter()
+            .find(|f| up_to.contains(f))
+            .expect("frames share a root");
         let c_from = self.dcm_to_ancestor(from, common);
         let c_to = self.dcm_to_ancestor(to, common);
         let m = frame::matmul(&mut self.arena, &frame::transpose(&c_to), &c_from);
@@ -372,12 +397,20 @@ impl Mechanics {
     // ----- points -----
 
     pub fn new_fixed_point(&mut self) -> PointId {
-        self.push_point(PointData { name: String::new(), parent: None, fixed: true })
+        self.push_point(PointData {
+            name: String::new(),
+            parent: None,
+            fixed: true,
+        })
     }
 
     /// A point whose location is set later with `set_pos`.
     pub fn new_free_point(&mut self) -> PointId {
-        self.push_point(PointData { name: String::new(), parent: None, fixed: false })
+        self.push_point(PointData {
+            name: String::new(),
+            parent: None,
+            fixed: false,
+        })
     }
 
     fn push_point(&mut self, p: PointData) -> PointId {
@@ -399,7 +432,11 @@ impl Mechanics {
 
     /// A new point at `from + v`.
     pub fn locate(&mut self, from: PointId, v: Vector) -> PointId {
-        self.push_point(PointData { name: String::new(), parent: Some((from, v)), fixed: false })
+        self.push_point(PointData {
+            name: String::new(),
+            parent: Some((from, v)),
+            fixed: false,
+        })
     }
 
     /// Places a free point at `from + v` (SymPy's `set_pos`).
@@ -409,13 +446,18 @@ impl Mechanics {
         }
         let pd = &self.points[p.0 as usize];
         if pd.fixed {
-            return Err(MechError(format!("`{}` is a fixed point; it cannot be moved", pd.name)));
+            return Err(MechError(format!(
+                "`{}` is a fixed point; it cannot be moved",
+                pd.name
+            )));
         }
         if pd.parent.is_some() {
             return Err(MechError(format!("`{}` is already located", pd.name)));
         }
         if self.point_path(from).contains(&p) {
-            return Err(MechError("locating this point would make a cycle of locations".into()));
+            return Err(MechError(
+                "locating this point would make a cycle of locations".into(),
+            ));
         }
         self.points[p.0 as usize].parent = Some((from, v));
         Ok(())
@@ -435,7 +477,10 @@ impl Mechanics {
         let mut v = Vector::zero();
         let mut cur = p;
         while cur != anc {
-            let (q, w) = self.points[cur.0 as usize].parent.clone().expect("ancestor on path");
+            let (q, w) = self.points[cur.0 as usize]
+                .parent
+                .clone()
+                .expect("ancestor on path");
             v = self.add(&v, &w);
             cur = q;
         }
@@ -450,7 +495,11 @@ impl Mechanics {
             let root = |m: &Mechanics, path: &[PointId]| {
                 let r = *path.last().expect("path holds the point");
                 let pd = &m.points[r.0 as usize];
-                if pd.fixed { String::new() } else { format!(" (`{}` was never located)", m.point_name(r)) }
+                if pd.fixed {
+                    String::new()
+                } else {
+                    format!(" (`{}` was never located)", m.point_name(r))
+                }
             };
             return Err(MechError(format!(
                 "no path of locations joins `{}` and `{}`{}{}",
@@ -503,7 +552,12 @@ impl Mechanics {
     // ----- energies -----
 
     /// ½ m v·v in the inertial frame.
-    pub fn particle_kinetic_energy(&mut self, p: PointId, m: ExprId, n: FrameId) -> MechResult<ExprId> {
+    pub fn particle_kinetic_energy(
+        &mut self,
+        p: PointId,
+        m: ExprId,
+        n: FrameId,
+    ) -> MechResult<ExprId> {
         let v = self.vel(p, n)?;
         let v2 = self.dot(&v, &v);
         let h = self.arena.rational(crate::expr::Rational::HALF);

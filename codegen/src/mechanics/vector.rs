@@ -19,7 +19,9 @@ impl Vector {
     }
 
     pub fn in_frame(f: FrameId, c: [ExprId; 3]) -> Vector {
-        Vector { terms: vec![(f, c)] }
+        Vector {
+            terms: vec![(f, c)],
+        }
     }
 
     pub fn is_zero_vector(&self) -> bool {

@@ -12,7 +12,11 @@ pub enum Geometry {
     Sphere { radius: ExprId, center: PointId },
     /// An infinite cylinder of `radius` whose axis runs through `center`
     /// along the unit vector `axis`.
-    Cylinder { radius: ExprId, center: PointId, axis: Vector },
+    Cylinder {
+        radius: ExprId,
+        center: PointId,
+        axis: Vector,
+    },
 }
 
 impl Geometry {
@@ -25,9 +29,20 @@ impl Geometry {
 }
 
 impl Mechanics {
-    pub fn new_cylinder(&mut self, radius: ExprId, center: PointId, axis: &Vector) -> MechResult<Geometry> {
-        let axis = self.normalize(axis).map_err(|_| MechError("the cylinder's axis is the zero vector".into()))?;
-        Ok(Geometry::Cylinder { radius, center, axis })
+    pub fn new_cylinder(
+        &mut self,
+        radius: ExprId,
+        center: PointId,
+        axis: &Vector,
+    ) -> MechResult<Geometry> {
+        let axis = self
+            .normalize(axis)
+            .map_err(|_| MechError("the cylinder's axis is the zero vector".into()))?;
+        Ok(Geometry::Cylinder {
+            radius,
+            center,
+            axis,
+        })
     }
 
     /// |r|² − R² for a sphere, |r − (r·a)a|² − R² for a cylinder: zero
@@ -35,7 +50,11 @@ impl Mechanics {
     pub fn surface_residual(&mut self, g: &Geometry, p: PointId) -> MechResult<ExprId> {
         let (radius, r) = match g {
             Geometry::Sphere { radius, center } => (*radius, self.pos_from(p, *center)?),
-            Geometry::Cylinder { radius, center, axis } => {
+            Geometry::Cylinder {
+                radius,
+                center,
+                axis,
+            } => {
                 let r = self.pos_from(p, *center)?;
                 (*radius, self.perpendicular(&r, axis))
             }
@@ -53,7 +72,12 @@ impl Mechanics {
 
     /// The length of the shortest path over the surface from `p1` to `p2`.
     /// The caller is responsible for the on-surface check.
-    pub fn geodesic_length(&mut self, g: &Geometry, p1: PointId, p2: PointId) -> MechResult<ExprId> {
+    pub fn geodesic_length(
+        &mut self,
+        g: &Geometry,
+        p1: PointId,
+        p2: PointId,
+    ) -> MechResult<ExprId> {
         match g {
             Geometry::Sphere { radius, center } => {
                 // R · acos(û₂ · û₁)
@@ -65,7 +89,11 @@ impl Mechanics {
                 let angle = self.arena.func(crate::expr::Func::Acos, c);
                 Ok(self.arena.mul2(*radius, angle))
             }
-            Geometry::Cylinder { radius, center, axis } => {
+            Geometry::Cylinder {
+                radius,
+                center,
+                axis,
+            } => {
                 let rel = self.pos_from(p2, p1)?;
                 let parallel = self.dot(&rel, axis);
                 let angle = self.cylinder_central_angle(*center, axis, p1, p2)?;
@@ -80,7 +108,13 @@ impl Mechanics {
 
     /// The angle from `p1` to `p2` about the axis, by the right-hand rule, in
     /// [0, 2π): SymPy's `_directional_atan` of (û₁×û₂)·a over û₁·û₂.
-    fn cylinder_central_angle(&mut self, center: PointId, axis: &Vector, p1: PointId, p2: PointId) -> MechResult<ExprId> {
+    fn cylinder_central_angle(
+        &mut self,
+        center: PointId,
+        axis: &Vector,
+        p1: PointId,
+        p2: PointId,
+    ) -> MechResult<ExprId> {
         let r1 = self.pos_from(p1, center)?;
         let r2 = self.pos_from(p2, center)?;
         let n1 = self.perpendicular(&r1, axis);
@@ -100,7 +134,12 @@ impl Mechanics {
 
     /// Unit vectors along the geodesic at its two ends, pointing away from
     /// each end along the path (SymPy's `geodesic_end_vectors`).
-    pub fn geodesic_end_vectors(&mut self, g: &Geometry, p1: PointId, p2: PointId) -> MechResult<(Vector, Vector)> {
+    pub fn geodesic_end_vectors(
+        &mut self,
+        g: &Geometry,
+        p1: PointId,
+        p2: PointId,
+    ) -> MechResult<(Vector, Vector)> {
         match g.clone() {
             Geometry::Sphere { center, .. } => {
                 let a = self.pos_from(p1, center)?;

@@ -1,0 +1,120 @@
+//! M, f, q̈, T, V and the outputs against SymPy 1.14's LagrangesMethod at 200
+//! random states and parameter sets per model (tests/reference/*.json, made
+//! by tests/reference/sympy_reference.py).
+
+mod support;
+
+use support::{close, fixture, load_model};
+
+const TOL: f64 = 1e-11;
+
+fn check(name: &str) {
+    let model = load_model(name);
+    let fx = fixture(name);
+    let names: Vec<&str> = fx["coordinates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let mine: Vec<&str> = model.coordinates.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, mine, "coordinate order");
+    let pnames: Vec<&str> = fx["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let mine: Vec<&str> = model.parameters.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(pnames, mine, "parameter order");
+    let ev = model.evaluator();
+    let n = model.nq();
+    let nums = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let points = fx["points"].as_array().unwrap();
+    assert!(points.len() >= 200);
+    for (k, p) in points.iter().enumerate() {
+        let q = nums(&p["q"]);
+        let qd = nums(&p["qd"]);
+        let params: Vec<f64> = pnames
+            .iter()
+            .map(|n| p["params"][n].as_f64().unwrap())
+            .collect();
+        let e = ev
+            .evaluate(&params, &q, &qd)
+            .unwrap_or_else(|err| panic!("{name} point {k}: {err}"));
+        let mut pairs: Vec<(String, f64, f64)> = Vec::new();
+        let m_ref: Vec<f64> = p["M"].as_array().unwrap().iter().flat_map(nums).collect();
+        for i in 0..n * n {
+            pairs.push((format!("M[{i}]"), e.mass_matrix[i], m_ref[i]));
+        }
+        for (i, (a, b)) in e.forcing.iter().zip(nums(&p["f"])).enumerate() {
+            pairs.push((format!("f[{i}]"), *a, b));
+        }
+        for (i, (a, b)) in e.qdd.iter().zip(nums(&p["qdd"])).enumerate() {
+            pairs.push((format!("qdd[{i}]"), *a, b));
+        }
+        pairs.push(("T".into(), e.kinetic_energy, p["T"].as_f64().unwrap()));
+        pairs.push(("V".into(), e.potential_energy, p["V"].as_f64().unwrap()));
+        for (o, y) in model.outputs.iter().zip(&e.outputs) {
+            pairs.push((o.name.clone(), *y, p["outputs"][&o.name].as_f64().unwrap()));
+        }
+        for (what, got, want) in pairs {
+            assert!(
+                close(got, want, TOL),
+                "{name} point {k}: {what} = {got}, SymPy {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn seed_sphere_muscle_matches_sympy() {
+    check("sphere_muscle");
+}
+
+#[test]
+fn double_pendulum_matches_sympy() {
+    check("double_pendulum");
+}
+
+#[test]
+fn cylinder_muscle_matches_sympy() {
+    check("cylinder_muscle");
+}
+
+#[test]
+fn seed_declares_the_seed_names() {
+    let m = load_model("sphere_muscle");
+    let names: Vec<&str> = m.parameters.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["R", "m", "k", "L0", "Ax", "Ay", "Az", "Bx", "By", "Bz"]
+    );
+    assert_eq!(m.outputs[0].name, "L_tot");
+}
+
+#[test]
+fn seed_tangent_points_are_proven_on_the_sphere() {
+    // R·unit(A) is on the sphere for every parameter value, so no run-time
+    // surface constraint is left behind: only the three declared ones.
+    let m = load_model("sphere_muscle");
+    assert_eq!(m.constraints.len(), 3);
+}
+
+#[test]
+fn seed_mass_matrix_is_a_particle_on_a_sphere() {
+    let m = load_model("sphere_muscle");
+    // The mass matrix of a particle on a sphere: diag(m R², m R² sin²θ).
+    let e = m
+        .evaluate(&m.default_params(), &[0.7, 0.1], &[0.0, 0.0])
+        .unwrap();
+    assert!(close(e.mass_matrix[0], 1.0, 1e-14));
+    assert!(close(e.mass_matrix[3], 0.7f64.sin().powi(2), 1e-14));
+    assert_eq!(e.mass_matrix[1], 0.0);
+}
