@@ -50,8 +50,9 @@ fn check(name: &str) {
             .unwrap_or_else(|err| panic!("{name} point {k}: {err}"));
         let mut pairs: Vec<(String, f64, f64)> = Vec::new();
         let m_ref: Vec<f64> = p["M"].as_array().unwrap().iter().flat_map(nums).collect();
-        for i in 0..n * n {
-            pairs.push((format!("M[{i}]"), e.mass_matrix[i], m_ref[i]));
+        assert_eq!(m_ref.len(), n * n);
+        for (i, (a, b)) in e.mass_matrix.iter().zip(&m_ref).enumerate() {
+            pairs.push((format!("M[{i}]"), *a, *b));
         }
         for (i, (a, b)) in e.forcing.iter().zip(nums(&p["f"])).enumerate() {
             pairs.push((format!("f[{i}]"), *a, b));

@@ -1,1 +1,32 @@
-fn main() {}
+//! Derivation time: the seed model from source to M and f, and the N-link
+//! chain for N up to 20 (prints the node counts for the README's table).
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+
+const SEED: &str = include_str!("../../examples/models/sphere_muscle.rs");
+
+fn seed(c: &mut Criterion) {
+    c.bench_function("derive/sphere_muscle", |b| {
+        b.iter(|| {
+            sinew_codegen::lang::parse_model(std::hint::black_box(SEED), "sphere_muscle.rs")
+                .unwrap()
+        })
+    });
+}
+
+fn chain(c: &mut Criterion) {
+    let mut g = c.benchmark_group("derive/n_link_chain");
+    g.sample_size(10);
+    for n in [1usize, 2, 4, 8, 12, 16, 20] {
+        let src = sinew_codegen::samples::n_link_chain(n);
+        let m = sinew_codegen::lang::parse_model(&src, "chain.rs").unwrap();
+        eprintln!("n_link_chain N={n}: {} nodes", m.node_count());
+        g.bench_with_input(BenchmarkId::from_parameter(n), &src, |b, src| {
+            b.iter(|| sinew_codegen::lang::parse_model(src, "chain.rs").unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, seed, chain);
+criterion_main!(benches);

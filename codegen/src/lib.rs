@@ -29,6 +29,7 @@ pub mod lagrange;
 pub mod lang;
 pub mod mechanics;
 pub mod model;
+pub mod samples;
 
 pub use error::{Diagnostic, Error};
 pub use model::{EvalError, Evaluation, Model};

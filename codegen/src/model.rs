@@ -208,7 +208,7 @@ fn solve_symmetric(m: &[f64], f: &[f64], n: usize) -> Option<Vec<f64>> {
     let u_min = (0..n)
         .map(|i| lu.u()[(i, i)].abs())
         .fold(f64::INFINITY, f64::min);
-    if !(u_min > 1e-13 * scale) {
+    if u_min.is_nan() || u_min <= 1e-13 * scale {
         return None;
     }
     let x = lu.solve(&nalgebra::DVector::from_column_slice(f))?;

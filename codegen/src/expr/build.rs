@@ -155,13 +155,13 @@ impl Arena {
             match self.node(t) {
                 Node::Undefined => return t,
                 Node::Rat(_) | Node::Float(_) => {
-                    constant = constant.add(self.as_num(t).unwrap_or(Num::Rat(Rational::ZERO)))
+                    constant = constant.plus(self.as_num(t).unwrap_or(Num::Rat(Rational::ZERO)))
                 }
                 Node::Add(xs) => stack.extend(xs.iter().rev().copied()),
                 _ => {
                     let (c, rest) = self.split_coeff(t);
                     match coeffs.get_mut(&rest) {
-                        Some(acc) => *acc = acc.add(c),
+                        Some(acc) => *acc = acc.plus(c),
                         None => {
                             coeffs.insert(rest, c);
                             order.push(rest);
@@ -203,7 +203,7 @@ impl Arena {
                 Node::Rat(_) | Node::Float(_) => {
                     let n = self.as_num(f).unwrap_or(Num::Rat(Rational::ONE));
                     has_zero |= n.is_zero();
-                    coeff = coeff.mul(n);
+                    coeff = coeff.times(n);
                 }
                 Node::Mul(xs) => stack.extend(xs.iter().rev().copied()),
                 node => {
@@ -232,12 +232,12 @@ impl Arena {
             match self.node(p).clone() {
                 Node::Undefined => return p,
                 Node::Rat(_) | Node::Float(_) => {
-                    coeff = coeff.mul(self.as_num(p).unwrap_or(Num::Rat(Rational::ONE)))
+                    coeff = coeff.times(self.as_num(p).unwrap_or(Num::Rat(Rational::ONE)))
                 }
                 Node::Mul(xs) => {
                     for x in xs.iter() {
                         match self.as_num(*x) {
-                            Some(n) => coeff = coeff.mul(n),
+                            Some(n) => coeff = coeff.times(n),
                             None => out.push(*x),
                         }
                     }
@@ -351,7 +351,7 @@ impl Arena {
                 Func::Acos if n.is_one() => return self.zero(),
                 Func::Abs => {
                     return match n {
-                        Num::Rat(r) if r.is_negative() => self.rational(r.neg()),
+                        Num::Rat(r) if r.is_negative() => self.rational(r.negated()),
                         _ if x < 0.0 => self.float(-x),
                         _ => a,
                     };

@@ -104,7 +104,7 @@ impl Arena {
                         let u2 = self.powi(u, 2);
                         let one = self.one();
                         let r = self.sub(one, u2);
-                        let mh = self.rational(Rational::HALF.neg());
+                        let mh = self.rational(Rational::HALF.negated());
                         let p = self.pow(r, mh);
                         if f == Func::Acos { self.neg(p) } else { p }
                     }

@@ -74,19 +74,19 @@ impl Rational {
         self.num as f64 / self.den as f64
     }
 
-    pub fn add(self, o: Rational) -> Option<Rational> {
+    pub fn checked_add(self, o: Rational) -> Option<Rational> {
         Rational::new(
             self.num as i128 * o.den as i128 + o.num as i128 * self.den as i128,
             self.den as i128 * o.den as i128,
         )
     }
-    pub fn mul(self, o: Rational) -> Option<Rational> {
+    pub fn checked_mul(self, o: Rational) -> Option<Rational> {
         Rational::new(
             self.num as i128 * o.num as i128,
             self.den as i128 * o.den as i128,
         )
     }
-    pub fn neg(self) -> Rational {
+    pub fn negated(self) -> Rational {
         Rational {
             num: -self.num,
             den: self.den,
@@ -105,11 +105,11 @@ impl Rational {
         let mut e = e as u64;
         while e > 0 {
             if e & 1 == 1 {
-                acc = acc.mul(base)?;
+                acc = acc.checked_mul(base)?;
             }
             e >>= 1;
             if e > 0 {
-                base = base.mul(base)?;
+                base = base.checked_mul(base)?;
             }
         }
         Some(acc)
@@ -176,18 +176,18 @@ impl Num {
     pub fn is_negative(self) -> bool {
         self.to_f64() < 0.0
     }
-    pub fn add(self, o: Num) -> Num {
+    pub fn plus(self, o: Num) -> Num {
         match (self, o) {
-            (Num::Rat(a), Num::Rat(b)) => match a.add(b) {
+            (Num::Rat(a), Num::Rat(b)) => match a.checked_add(b) {
                 Some(r) => Num::Rat(r),
                 None => Num::Float(a.to_f64() + b.to_f64()),
             },
             _ => Num::Float(self.to_f64() + o.to_f64()),
         }
     }
-    pub fn mul(self, o: Num) -> Num {
+    pub fn times(self, o: Num) -> Num {
         match (self, o) {
-            (Num::Rat(a), Num::Rat(b)) => match a.mul(b) {
+            (Num::Rat(a), Num::Rat(b)) => match a.checked_mul(b) {
                 Some(r) => Num::Rat(r),
                 None => Num::Float(a.to_f64() * b.to_f64()),
             },

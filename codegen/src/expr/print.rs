@@ -187,7 +187,7 @@ impl Printer<'_> {
                 match a.as_num(*x) {
                     Some(n) if n.is_negative() => {
                         let pos = match n {
-                            Num::Rat(r) => Num::Rat(r.neg()),
+                            Num::Rat(r) => Num::Rat(r.negated()),
                             Num::Float(f) => Num::Float(-f),
                         };
                         let den = self.pow_num(base, pos);
@@ -314,7 +314,7 @@ impl Printer<'_> {
                 }
                 (Node::Pow(b, e), _) if a.as_num(*e).is_some_and(Num::is_negative) => {
                     let pos = match a.as_num(*e) {
-                        Some(Num::Rat(r)) => Num::Rat(r.neg()),
+                        Some(Num::Rat(r)) => Num::Rat(r.negated()),
                         Some(Num::Float(f)) => Num::Float(-f),
                         None => unreachable!("checked numeric above"),
                     };
