@@ -170,6 +170,7 @@ impl Arena {
                 }
             }
         }
+        self.collect_pythagorean(&mut order, &mut coeffs, &mut constant);
         order.sort_unstable();
         let mut out = Vec::with_capacity(order.len() + 1);
         for rest in order {
@@ -186,6 +187,100 @@ impl Arena {
             0 => self.zero(),
             1 => out[0],
             _ => self.intern(Node::Add(out.into_boxed_slice())),
+        }
+    }
+
+    /// `c·X·sin²u + c·X·cos²u → c·X`, repeated while it applies. This is the
+    /// one trigonometric identity applied on construction: it is exact, never
+    /// grows an expression, and it is what makes a particle on a sphere have
+    /// M = diag(mR², mR² sin²θ) without a simplify pass.
+    fn collect_pythagorean(
+        &mut self,
+        order: &mut Vec<ExprId>,
+        coeffs: &mut HashMap<ExprId, Num>,
+        constant: &mut Num,
+    ) {
+        let square_of = |a: &Arena, f: ExprId| -> Option<(Func, ExprId)> {
+            if let Node::Pow(b, e) = a.node(f)
+                && a.as_num(*e) == Some(Num::Rat(Rational::integer(2)))
+                && let Node::Func(func @ (Func::Sin | Func::Cos), u) = a.node(*b)
+            {
+                return Some((*func, *u));
+            }
+            None
+        };
+        if !order.iter().any(|&r| {
+            self.factors(r)
+                .iter()
+                .any(|&f| square_of(self, f).is_some())
+        }) {
+            return;
+        }
+        loop {
+            let mut sines: HashMap<(ExprId, ExprId), ExprId> = HashMap::new();
+            let mut found = None;
+            'scan: for pass in [Func::Sin, Func::Cos] {
+                for &r in order.iter() {
+                    let c = coeffs[&r];
+                    if c.is_zero() {
+                        continue;
+                    }
+                    let fs = self.factors(r);
+                    for (k, &f) in fs.iter().enumerate() {
+                        let Some((func, u)) = square_of(self, f) else {
+                            continue;
+                        };
+                        if func != pass {
+                            continue;
+                        }
+                        let rest: Vec<ExprId> = fs
+                            .iter()
+                            .enumerate()
+                            .filter(|(j, _)| *j != k)
+                            .map(|(_, x)| *x)
+                            .collect();
+                        let cof = match rest.len() {
+                            0 => self.one(),
+                            1 => rest[0],
+                            _ => self.intern(Node::Mul(rest.into_boxed_slice())),
+                        };
+                        if pass == Func::Sin {
+                            sines.insert((u, cof), r);
+                        } else if let Some(&rs) = sines.get(&(u, cof))
+                            && coeffs[&rs] == c
+                        {
+                            found = Some((rs, r, cof, c));
+                            break 'scan;
+                        }
+                    }
+                }
+            }
+            let Some((rs, rc, cof, c)) = found else {
+                return;
+            };
+            coeffs.insert(rs, Num::Rat(Rational::ZERO));
+            coeffs.insert(rc, Num::Rat(Rational::ZERO));
+            if let Some(n) = self.as_num(cof) {
+                *constant = constant.plus(c.times(n));
+                continue;
+            }
+            let (c2, rest) = self.split_coeff(cof);
+            let add = c.times(c2);
+            match coeffs.get_mut(&rest) {
+                Some(acc) => *acc = acc.plus(add),
+                None => {
+                    coeffs.insert(rest, add);
+                    order.push(rest);
+                }
+            }
+        }
+    }
+
+    /// The factors of a product without coefficient (a lone term is its own factor).
+    fn factors(&self, r: ExprId) -> Vec<ExprId> {
+        match self.node(r) {
+            Node::Mul(xs) => xs.to_vec(),
+            _ => vec![r],
         }
     }
 
@@ -432,6 +527,23 @@ mod tests {
         assert_eq!(s2, x);
         let q = a.div(x, x);
         assert_eq!(q, a.one());
+    }
+
+    #[test]
+    fn sine_squared_plus_cosine_squared_collects() {
+        let mut a = Arena::new();
+        let x = a.new_param("x");
+        let r = a.new_param("r");
+        let s = a.func(Func::Sin, x);
+        let c = a.func(Func::Cos, x);
+        let s2 = a.powi(s, 2);
+        let c2 = a.powi(c, 2);
+        let r2 = a.powi(r, 2);
+        let t1 = a.mul(&[r2, s2]);
+        let t2 = a.mul(&[r2, c2]);
+        assert_eq!(a.add(&[t1, t2]), r2);
+        let one = a.add(&[s2, c2]);
+        assert_eq!(one, a.one());
     }
 
     #[test]
