@@ -49,3 +49,38 @@ pub fn lagranges_equations(
         forcing: f,
     }
 }
+
+/// Rewrites a kinetic energy as ½ q̇ᵀ M q̇ + bᵀ q̇ + T₀ with
+/// M_ij = ∂²T/∂q̇_i∂q̇_j, b = ∂T/∂q̇ at q̇ = 0 and T₀ = T at q̇ = 0.
+///
+/// Velocities are linear in q̇, so T is quadratic in q̇ and the rewrite is
+/// exact; it matters because M comes out of the canonical forms simplified
+/// (sin² + cos² collected), while T as built from v·v is a sum of squares of
+/// sums. Every derivative Lagrange's method takes is then of the short form.
+/// Returns T unchanged if it is not quadratic in q̇.
+pub fn quadratic_form(a: &mut Arena, t: ExprId, n: usize) -> ExprId {
+    let zero = a.zero();
+    let speeds_to_zero: std::collections::HashMap<Symbol, ExprId> =
+        (0..n as u32).map(|i| (Symbol::Speed(i), zero)).collect();
+    let mut terms = Vec::new();
+    let half = a.rational(crate::expr::Rational::HALF);
+    for i in 0..n {
+        let si = Symbol::Speed(i as u32);
+        let p = a.diff(t, si);
+        for j in i..n {
+            let mij = a.diff(p, Symbol::Speed(j as u32));
+            if (0..n as u32).any(|k| a.may_contain(mij, Symbol::Speed(k))) {
+                return t;
+            }
+            let (qi, qj) = (a.sym(si), a.sym(Symbol::Speed(j as u32)));
+            // Off-diagonal pairs appear twice in ½ q̇ᵀ M q̇.
+            let c = if i == j { half } else { a.one() };
+            terms.push(a.mul(&[c, mij, qi, qj]));
+        }
+        let b = a.substitute(p, &speeds_to_zero);
+        let qi = a.sym(si);
+        terms.push(a.mul2(b, qi));
+    }
+    terms.push(a.substitute(t, &speeds_to_zero));
+    a.add(&terms)
+}

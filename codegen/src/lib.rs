@@ -23,14 +23,18 @@
 //! # Ok::<(), sinew_codegen::Diagnostic>(())
 //! ```
 
+pub mod builder;
+pub mod emit;
 pub mod error;
 pub mod expr;
 pub mod lagrange;
 pub mod lang;
 pub mod mechanics;
 pub mod model;
+pub mod optimize;
 pub mod samples;
 
+pub use builder::Builder;
 pub use error::{Diagnostic, Error};
 pub use model::{EvalError, Evaluation, Model};
 

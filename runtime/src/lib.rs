@@ -22,7 +22,7 @@
 //!     const OUTPUTS: &'static [&'static str] = &[];
 //!     const DEFAULTS: &'static [f64] = &[4.0];
 //!     const INITIAL_STATE: &'static [f64] = &[1.0, 0.0];
-//!     fn prepare(p: &[f64], c: &mut [f64]) { c[0] = p[0]; }
+//!     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), Error> { c[0] = p[0]; Ok(()) }
 //!     fn mass_matrix(_q: &[f64], _c: &[f64], m: &mut [f64]) -> Result<(), Error> { m[0] = 1.0; Ok(()) }
 //!     fn forcing(q: &[f64], _qd: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), Error> { f[0] = -c[0] * q[0]; Ok(()) }
 //!     fn rhs(_t: f64, x: &[f64], c: &[f64], xd: &mut [f64]) -> Result<(), Error> {
@@ -30,11 +30,11 @@
 //!         xd[1] = -c[0] * x[0];
 //!         Ok(())
 //!     }
-//!     fn energy(x: &[f64], c: &[f64]) -> f64 { 0.5 * x[1] * x[1] + 0.5 * c[0] * x[0] * x[0] }
+//!     fn energy(x: &[f64], c: &[f64]) -> Result<f64, Error> { Ok(0.5 * x[1] * x[1] + 0.5 * c[0] * x[0] * x[0]) }
 //!     fn outputs(_x: &[f64], _c: &[f64], _y: &mut [f64]) -> Result<(), Error> { Ok(()) }
 //! }
 //! let mut c = [0.0];
-//! Spring::prepare(Spring::DEFAULTS, &mut c);
+//! Spring::prepare(Spring::DEFAULTS, &mut c).unwrap();
 //! let mut xd = [0.0; 2];
 //! Spring::rhs(0.0, Spring::INITIAL_STATE, &c, &mut xd).unwrap();
 //! assert_eq!(xd, [0.0, -4.0]);
@@ -50,6 +50,8 @@ pub enum Error {
     SingularMassMatrix,
     /// A value came out NaN or infinite (C code 2).
     NonFinite,
+    /// A slice passed to a [`System`] function has the wrong length.
+    WrongLength,
 }
 
 impl Error {
@@ -68,6 +70,7 @@ impl fmt::Display for Error {
         match self {
             Error::SingularMassMatrix => write!(f, "the mass matrix is singular at this state"),
             Error::NonFinite => write!(f, "a value is not finite at this state"),
+            Error::WrongLength => write!(f, "a slice has the wrong length for this model"),
         }
     }
 }
@@ -91,12 +94,12 @@ pub trait System {
     const INITIAL_STATE: &'static [f64];
 
     /// The parameter-only work, once per parameter set.
-    fn prepare(p: &[f64], c: &mut [f64]);
+    fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), Error>;
     fn mass_matrix(q: &[f64], c: &[f64], m: &mut [f64]) -> Result<(), Error>;
     fn forcing(q: &[f64], qd: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), Error>;
     /// ẋ = [q̇; M⁻¹ f].
     fn rhs(t: f64, x: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), Error>;
     /// T + V.
-    fn energy(x: &[f64], c: &[f64]) -> f64;
+    fn energy(x: &[f64], c: &[f64]) -> Result<f64, Error>;
     fn outputs(x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), Error>;
 }

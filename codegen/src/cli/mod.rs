@@ -1,6 +1,7 @@
 //! Subcommands of the `sinew` CLI. Each returns the process exit status:
 //! 0 on success, 1 when some input failed, 2 for a bad model or usage.
 
+mod emit;
 mod eval;
 mod show;
 
@@ -33,6 +34,17 @@ enum Command {
         /// The model file.
         model: String,
     },
+    /// Write the generated Rust, C (header and source) and JSON manifest.
+    Emit {
+        /// The model file.
+        model: String,
+        /// The output directory.
+        #[arg(long, default_value = ".")]
+        out: String,
+        /// rust, c or all.
+        #[arg(long, default_value = "all")]
+        lang: String,
+    },
 }
 
 pub fn run() -> i32 {
@@ -47,6 +59,7 @@ pub fn run() -> i32 {
     match cli.command {
         Command::Show { model, latex } => with_model(&model, |m| show::run(m, latex)),
         Command::Eval { model } => with_model(&model, eval::run),
+        Command::Emit { model, out, lang } => with_model(&model, |m| emit::run(m, &out, &lang)),
     }
 }
 

@@ -780,6 +780,7 @@ impl Interp<'_> {
         }
         let a = &mut self.mech.arena;
         let t = a.add(&t_terms);
+        let t = crate::lagrange::quadratic_form(a, t, nq);
         let v = a.add(&v_terms);
         let q: Vec<ExprId> = q_terms.iter().map(|ts| a.add(ts)).collect();
         let lag = a.sub(t, v);

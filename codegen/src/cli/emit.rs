@@ -1,0 +1,48 @@
+//! `sinew emit`: write the generated files and print the operation counts.
+
+use sinew_codegen::builder::{render, write_if_changed};
+use sinew_codegen::optimize::Program;
+
+pub fn run(model: &sinew_codegen::Model, out: &str, lang: &str) -> i32 {
+    let (rust, c) = match lang {
+        "rust" => (true, false),
+        "c" => (false, true),
+        "all" => (true, true),
+        other => {
+            eprintln!("sinew: error: --lang must be rust, c or all, not `{other}`");
+            return 2;
+        }
+    };
+    let program = Program::build(model);
+    if let Err(e) = std::fs::create_dir_all(out) {
+        eprintln!("{out}: error: {e}");
+        return 1;
+    }
+    for (ext, text) in render(&program, rust, c, true) {
+        let path = std::path::Path::new(out).join(format!("{}.{ext}", program.model_name));
+        if let Err(e) = write_if_changed(&path, &text) {
+            eprintln!("{e}");
+            return 1;
+        }
+        println!("wrote {}", path.display());
+    }
+    println!(
+        "{:<12} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6} {:>6}",
+        "function", "add", "mul", "div", "sqrt", "transc", "other", "total"
+    );
+    for f in &program.functions {
+        let c = f.op_counts();
+        println!(
+            "{:<12} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6} {:>6}",
+            f.kind.name(),
+            c.add,
+            c.mul,
+            c.div,
+            c.sqrt,
+            c.transcendental,
+            c.other,
+            c.total()
+        );
+    }
+    0
+}

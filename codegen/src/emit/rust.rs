@@ -1,0 +1,452 @@
+//! The Rust backend: a unit struct per model with fixed-size array
+//! functions, and its `sinew::System` implementation. Built as a
+//! TokenStream with quote (the attribute macro returns it as is) and
+//! pretty-printed with prettyplease for files.
+
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+use super::{SINEW_VERSION, type_name};
+use crate::expr::Func;
+use crate::optimize::{
+    CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt,
+};
+
+/// The model's code as tokens.
+pub fn tokens(p: &Program) -> TokenStream {
+    let ty = format_ident!("{}", type_name(&p.model_name));
+    let name = &p.model_name;
+    let u = Literal::usize_unsuffixed;
+    let (nq, nx, np, nc, ny) = (u(p.nq), u(2 * p.nq), u(p.np), u(p.nc), u(p.ny));
+    let nqq = u(p.nq * p.nq);
+    let pnames = p.parameters.iter().map(|(n, _)| n.as_str());
+    let defaults = p.parameters.iter().map(|(_, d)| lit(*d));
+    let cnames = p.coordinates.iter().map(|(n, _, _)| n.as_str());
+    let onames = p.outputs.iter().map(String::as_str);
+    let init = p
+        .coordinates
+        .iter()
+        .map(|c| lit(c.1))
+        .chain(p.coordinates.iter().map(|c| lit(c.2)));
+    let doc = format!(
+        " The model `{name}` (from `{}`): M(q) q̈ = f(q, q̇), x = [q; q̇].",
+        p.source_file
+    );
+    let fns = p.functions.iter().map(|f| function(p, f));
+    quote! {
+        #[doc = #doc]
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+        pub struct #ty;
+
+        #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::unreadable_literal, clippy::too_many_lines)]
+        impl #ty {
+            pub const NAME: &'static str = #name;
+            pub const NQ: usize = #nq;
+            pub const NX: usize = #nx;
+            pub const NP: usize = #np;
+            pub const NC: usize = #nc;
+            pub const NY: usize = #ny;
+            pub const PARAMETERS: [&'static str; #np] = [#(#pnames),*];
+            pub const DEFAULTS: [f64; #np] = [#(#defaults),*];
+            pub const COORDINATES: [&'static str; #nq] = [#(#cnames),*];
+            pub const OUTPUTS: [&'static str; #ny] = [#(#onames),*];
+            /// [q; q̇] at the start of a simulation.
+            pub const INITIAL_STATE: [f64; #nx] = [#(#init),*];
+            #(#fns)*
+        }
+
+        impl ::sinew::System for #ty {
+            const NAME: &'static str = #name;
+            const NQ: usize = #nq;
+            const NP: usize = #np;
+            const NC: usize = #nc;
+            const NY: usize = #ny;
+            const COORDINATES: &'static [&'static str] = &Self::COORDINATES;
+            const PARAMETERS: &'static [&'static str] = &Self::PARAMETERS;
+            const OUTPUTS: &'static [&'static str] = &Self::OUTPUTS;
+            const DEFAULTS: &'static [f64] = &Self::DEFAULTS;
+            const INITIAL_STATE: &'static [f64] = &Self::INITIAL_STATE;
+
+            fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), ::sinew::Error> {
+                let out: &mut [f64; #nc] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+                *out = Self::prepare(p.try_into().map_err(|_| ::sinew::Error::WrongLength)?);
+                Ok(())
+            }
+            fn mass_matrix(q: &[f64], c: &[f64], m: &mut [f64]) -> Result<(), ::sinew::Error> {
+                let out: &mut [f64; #nqq] = m.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+                *out = Self::mass_matrix(
+                    q.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                )?;
+                Ok(())
+            }
+            fn forcing(q: &[f64], qd: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), ::sinew::Error> {
+                let out: &mut [f64; #nq] = f.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+                *out = Self::forcing(
+                    q.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    qd.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                )?;
+                Ok(())
+            }
+            fn rhs(t: f64, x: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), ::sinew::Error> {
+                let out: &mut [f64; #nx] = xdot.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+                *out = Self::rhs(
+                    t,
+                    x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                )?;
+                Ok(())
+            }
+            fn energy(x: &[f64], c: &[f64]) -> Result<f64, ::sinew::Error> {
+                Ok(Self::energy(
+                    x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                ))
+            }
+            fn outputs(x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), ::sinew::Error> {
+                let out: &mut [f64; #ny] = y.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+                *out = Self::outputs(
+                    x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                )?;
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The model's code as a pretty-printed file.
+pub fn emit(p: &Program) -> String {
+    let ts = tokens(p);
+    let file: syn::File = match syn::parse2(ts.clone()) {
+        Ok(f) => f,
+        Err(e) => panic!("generated Rust does not parse ({e}): {ts}"),
+    };
+    format!(
+        "// @generated by sinew {SINEW_VERSION} from {}. Do not edit.\n\n{}",
+        p.source_file,
+        prettyplease::unparse(&file)
+    )
+}
+
+fn lit(v: f64) -> TokenStream {
+    if v < 0.0 {
+        let a = Literal::f64_unsuffixed(-v);
+        quote!(-#a)
+    } else {
+        let a = Literal::f64_unsuffixed(v);
+        quote!(#a)
+    }
+}
+
+fn var(v: u32) -> Ident {
+    format_ident!("t{}", v)
+}
+
+fn function(p: &Program, f: &Function) -> TokenStream {
+    let u = Literal::usize_unsuffixed;
+    let (nq, nx, np, nc) = (u(p.nq), u(2 * p.nq), u(p.np), u(p.nc));
+    let nqq = u(p.nq * p.nq);
+    let used = crate::optimize::inputs_used(f);
+    let uses = |pred: &dyn Fn(&Input) -> bool| used.iter().any(pred);
+    let arg = |name: &str, used: bool| {
+        if used {
+            format_ident!("{name}")
+        } else {
+            format_ident!("_{name}")
+        }
+    };
+    let state = matches!(f.kind, Kind::Rhs | Kind::Energy | Kind::Outputs);
+    let c_arg = arg("c", uses(&|i| matches!(i, Input::Const(_))));
+    let body = body(p, f);
+    let doc = match f.kind {
+        Kind::Prepare => " The parameter-only constants; compute once per parameter set.",
+        Kind::MassMatrix => " M(q), row-major.",
+        Kind::Forcing => " f(q, q̇), with M q̈ = f.",
+        Kind::Rhs => " ẋ = [q̇; M⁻¹ f] for x = [q; q̇], by an unrolled LDLᵀ solve.",
+        Kind::Energy => " T + V.",
+        Kind::Outputs => " The named outputs.",
+    };
+    let _ = state;
+    match f.kind {
+        Kind::Prepare => {
+            let p_arg = arg("p", uses(&|i| matches!(i, Input::Param(_))));
+            let mutc = if p.nc > 0 { quote!(mut) } else { quote!() };
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn prepare(#p_arg: &[f64; #np]) -> [f64; #nc] {
+                    let #mutc c = [0.0; #nc];
+                    #body
+                    c
+                }
+            }
+        }
+        Kind::MassMatrix => {
+            let q = arg("q", uses(&|i| matches!(i, Input::Coord(_))));
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn mass_matrix(#q: &[f64; #nq], #c_arg: &[f64; #nc]) -> Result<[f64; #nqq], ::sinew::Error> {
+                    let mut m = [0.0; #nqq];
+                    #body
+                    Ok(m)
+                }
+            }
+        }
+        Kind::Forcing => {
+            let q = arg("q", uses(&|i| matches!(i, Input::Coord(_))));
+            let qd = arg("qd", uses(&|i| matches!(i, Input::Speed(_))));
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn forcing(#q: &[f64; #nq], #qd: &[f64; #nq], #c_arg: &[f64; #nc]) -> Result<[f64; #nq], ::sinew::Error> {
+                    let mut f = [0.0; #nq];
+                    #body
+                    Ok(f)
+                }
+            }
+        }
+        Kind::Rhs => {
+            let x = arg(
+                "x",
+                uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_))),
+            );
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn rhs(_t: f64, #x: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<[f64; #nx], ::sinew::Error> {
+                    let mut xdot = [0.0; #nx];
+                    #body
+                    Ok(xdot)
+                }
+            }
+        }
+        Kind::Energy => {
+            let x = arg(
+                "x",
+                uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_))),
+            );
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn energy(#x: &[f64; #nx], #c_arg: &[f64; #nc]) -> f64 {
+                    #body
+                }
+            }
+        }
+        Kind::Outputs => {
+            let x = arg(
+                "x",
+                uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_))),
+            );
+            let ny = u(p.ny);
+            let muty = if p.ny > 0 { quote!(mut) } else { quote!() };
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn outputs(#x: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<[f64; #ny], ::sinew::Error> {
+                    let #muty y = [0.0; #ny];
+                    #body
+                    Ok(y)
+                }
+            }
+        }
+    }
+}
+
+fn out_ident(kind: Kind) -> Ident {
+    Ident::new(
+        match kind {
+            Kind::Prepare => "c",
+            Kind::MassMatrix => "m",
+            Kind::Forcing => "f",
+            Kind::Rhs => "xdot",
+            Kind::Energy => "energy",
+            Kind::Outputs => "y",
+        },
+        Span::call_site(),
+    )
+}
+
+fn body(p: &Program, f: &Function) -> TokenStream {
+    let out = out_ident(f.kind);
+    let mut ts = TokenStream::new();
+    for s in &f.stmts {
+        ts.extend(match s {
+            Stmt::Let { var: v, value } => {
+                let (v, e) = (var(*v), expr(p, f.kind, value));
+                quote!(let #v = #e;)
+            }
+            Stmt::SinCos { sin, cos, arg } => {
+                let (s, c) = (var(*sin), var(*cos));
+                let a = wrap(p, f.kind, arg, 6);
+                quote!(let (#s, #c) = #a.sin_cos();)
+            }
+            Stmt::Store { slot, value } => {
+                let e = expr(p, f.kind, value);
+                if f.kind == Kind::Energy {
+                    quote!(#e)
+                } else {
+                    let i = Literal::usize_unsuffixed(*slot as usize);
+                    quote!(#out[#i] = #e;)
+                }
+            }
+            Stmt::RequirePivot { value, scale, code } => {
+                let v = wrap(p, f.kind, value, 6);
+                let sc = wrap(p, f.kind, scale, 6);
+                let tol = lit(PIVOT_TOLERANCE);
+                let err = error(*code);
+                quote! {
+                    if !(#v > #tol * #sc.abs()) {
+                        return Err(#err);
+                    }
+                }
+            }
+            Stmt::RequireFiniteOutputs { code } => {
+                let err = error(*code);
+                if f.n_out == 0 {
+                    quote!()
+                } else {
+                    quote! {
+                        if !#out.iter().all(|v| v.is_finite()) {
+                            return Err(#err);
+                        }
+                    }
+                }
+            }
+        });
+    }
+    ts
+}
+
+fn error(code: i32) -> TokenStream {
+    match code {
+        CODE_SINGULAR => quote!(::sinew::Error::SingularMassMatrix),
+        CODE_NON_FINITE => quote!(::sinew::Error::NonFinite),
+        _ => quote!(::sinew::Error::NonFinite),
+    }
+}
+
+// Precedence: 1 sum, 2 product, 3 unary, 6 method receiver / atom.
+fn prec(e: &Expr) -> u8 {
+    match e {
+        Expr::Sum(_) => 1,
+        Expr::Mul(_) | Expr::Div(..) => 2,
+        Expr::Neg(_) => 3,
+        Expr::Lit(v) if *v < 0.0 => 3,
+        Expr::Select(..) => 0,
+        _ => 6,
+    }
+}
+
+fn wrap(p: &Program, kind: Kind, e: &Expr, min: u8) -> TokenStream {
+    let t = expr(p, kind, e);
+    if prec(e) < min { quote!((#t)) } else { t }
+}
+
+fn input(p: &Program, kind: Kind, i: Input) -> TokenStream {
+    let state = matches!(kind, Kind::Rhs | Kind::Energy | Kind::Outputs);
+    let (name, k) = match i {
+        Input::Coord(k) if state => ("x", k as usize),
+        Input::Coord(k) => ("q", k as usize),
+        Input::Speed(k) if state => ("x", p.nq + k as usize),
+        Input::Speed(k) => ("qd", k as usize),
+        Input::Const(k) => ("c", k as usize),
+        Input::Param(k) => ("p", k as usize),
+    };
+    let name = Ident::new(name, Span::call_site());
+    let k = Literal::usize_unsuffixed(k);
+    quote!(#name[#k])
+}
+
+fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
+    match e {
+        Expr::Input(i) => input(p, kind, *i),
+        Expr::Var(v) => {
+            let v = var(*v);
+            quote!(#v)
+        }
+        Expr::Lit(v) => lit(*v),
+        Expr::Sum(ts) => {
+            let mut out = TokenStream::new();
+            for (i, (neg, t)) in ts.iter().enumerate() {
+                out.extend(match (i, neg) {
+                    (0, false) => wrap(p, kind, t, 1),
+                    (0, true) => {
+                        let x = wrap(p, kind, t, 3);
+                        quote!(-#x)
+                    }
+                    (_, false) => {
+                        let x = wrap(p, kind, t, 1);
+                        quote!(+ #x)
+                    }
+                    (_, true) => {
+                        let x = wrap(p, kind, t, 2);
+                        quote!(- #x)
+                    }
+                });
+            }
+            out
+        }
+        Expr::Neg(a) => {
+            let x = wrap(p, kind, a, 6);
+            quote!(-#x)
+        }
+        Expr::Mul(fs) => {
+            let parts: Vec<TokenStream> = fs
+                .iter()
+                .enumerate()
+                .map(|(i, f)| wrap(p, kind, f, if i == 0 { 2 } else { 3 }))
+                .collect();
+            let mut out = TokenStream::new();
+            for (i, part) in parts.into_iter().enumerate() {
+                if i > 0 {
+                    out.extend(quote!(*));
+                }
+                out.extend(part);
+            }
+            out
+        }
+        Expr::Div(a, b) => {
+            let (a, b) = (wrap(p, kind, a, 2), wrap(p, kind, b, 3));
+            quote!(#a / #b)
+        }
+        Expr::Sqrt(a) => {
+            let a = wrap(p, kind, a, 6);
+            quote!(#a.sqrt())
+        }
+        Expr::Call(f, a) => {
+            let a = wrap(p, kind, a, 6);
+            let m = Ident::new(rust_method(*f), Span::call_site());
+            quote!(#a.#m())
+        }
+        Expr::Atan2(y, x) => {
+            let (y, x) = (wrap(p, kind, y, 6), expr(p, kind, x));
+            quote!(#y.atan2(#x))
+        }
+        Expr::Powf(b, x) => {
+            let (b, x) = (wrap(p, kind, b, 6), expr(p, kind, x));
+            quote!(#b.powf(#x))
+        }
+        Expr::Select(c, a, b) => {
+            let (c, a, b) = (wrap(p, kind, c, 2), expr(p, kind, a), expr(p, kind, b));
+            quote!(if #c > 0.0 { #a } else { #b })
+        }
+    }
+}
+
+fn rust_method(f: Func) -> &'static str {
+    match f {
+        Func::Sin => "sin",
+        Func::Cos => "cos",
+        Func::Tan => "tan",
+        Func::Asin => "asin",
+        Func::Acos => "acos",
+        Func::Atan => "atan",
+        Func::Exp => "exp",
+        Func::Ln => "ln",
+        Func::Abs => "abs",
+    }
+}

@@ -1,0 +1,586 @@
+//! Lowering the DAG to straight-line statements.
+
+use std::collections::{HashMap, HashSet};
+
+use super::{CODE_NON_FINITE, Expr, Function, Input, Kind, Program, Stmt, solve};
+use crate::expr::{Arena, Evaluator, ExprId, Func, Inputs, Node, Num, Rational, Symbol};
+use crate::model::Model;
+
+/// Inline subtrees deeper than this get a temporary, which bounds both the
+/// emitted line length and the recursion of `build`.
+const MAX_INLINE_DEPTH: u32 = 12;
+
+/// The parameter-only expressions hoisted into `prepare`, by index in `c`.
+#[derive(Default)]
+struct Consts {
+    ids: Vec<ExprId>,
+    index: HashMap<ExprId, u32>,
+}
+
+impl Consts {
+    fn get(&mut self, e: ExprId) -> u32 {
+        if let Some(&k) = self.index.get(&e) {
+            return k;
+        }
+        let k = self.ids.len() as u32;
+        self.ids.push(e);
+        self.index.insert(e, k);
+        k
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// A per-step function: parameter-only subexpressions are constants.
+    Step,
+    /// `prepare`: parameters are the inputs.
+    Prepare,
+}
+
+pub(super) fn build(model: &Model) -> Program {
+    let mut arena = model.arena.clone();
+    let mut consts = Consts::default();
+    let n = model.nq();
+    let mut functions = Vec::new();
+
+    let mm = Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
+        &model.mass_matrix,
+        Kind::MassMatrix,
+        true,
+    );
+    functions.push(mm);
+    let fo = Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
+        &model.forcing,
+        Kind::Forcing,
+        true,
+    );
+    functions.push(fo);
+
+    // rhs: M's upper triangle and f as values, then the unrolled solve.
+    let mut roots = Vec::new();
+    for i in 0..n {
+        for j in i..n {
+            roots.push(model.mass_matrix[i * n + j]);
+        }
+    }
+    roots.extend(&model.forcing);
+    let mut lw = Lowerer::new(&mut arena, &mut consts, Mode::Step);
+    let values = lw.values(&roots);
+    let mut m = vec![vec![Expr::Lit(0.0); n]; n];
+    let mut it = values.into_iter();
+    for i in 0..n {
+        for j in i..n {
+            let v = it.next().expect("one value per root");
+            m[i][j] = v.clone();
+            m[j][i] = v;
+        }
+    }
+    let f: Vec<Expr> = it.collect();
+    let qdd = solve::ldlt(&mut lw.stmts, &mut lw.n_vars, &m, &f);
+    for i in 0..n {
+        lw.stmts.push(Stmt::Store {
+            slot: i as u32,
+            value: Expr::Input(Input::Speed(i as u32)),
+        });
+    }
+    for (i, v) in qdd.into_iter().enumerate() {
+        lw.stmts.push(Stmt::Store {
+            slot: (n + i) as u32,
+            value: v,
+        });
+    }
+    lw.stmts.push(Stmt::RequireFiniteOutputs {
+        code: CODE_NON_FINITE,
+    });
+    functions.push(Function {
+        kind: Kind::Rhs,
+        stmts: lw.stmts,
+        n_out: 2 * n,
+        n_vars: lw.n_vars,
+    });
+
+    let energy = arena.add2(model.kinetic_energy, model.potential_energy);
+    functions.push(Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
+        &[energy],
+        Kind::Energy,
+        false,
+    ));
+    let outs: Vec<ExprId> = model.outputs.iter().map(|o| o.expr).collect();
+    functions.push(Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
+        &outs,
+        Kind::Outputs,
+        true,
+    ));
+
+    let croots = consts.ids.clone();
+    let mut prep = Lowerer::new(&mut arena, &mut consts, Mode::Prepare).store_all(
+        &croots,
+        Kind::Prepare,
+        false,
+    );
+    prep.n_out = croots.len();
+    functions.insert(0, prep);
+
+    Program {
+        model_name: model.name.clone(),
+        source_file: model.file.clone(),
+        nq: n,
+        np: model.parameters.len(),
+        nc: croots.len(),
+        ny: model.outputs.len(),
+        coordinates: model
+            .coordinates
+            .iter()
+            .map(|c| (c.name.clone(), c.initial_value, c.initial_speed))
+            .collect(),
+        parameters: model
+            .parameters
+            .iter()
+            .map(|p| (p.name.clone(), p.default))
+            .collect(),
+        outputs: model.outputs.iter().map(|o| o.name.clone()).collect(),
+        functions,
+    }
+}
+
+struct Lowerer<'a> {
+    arena: &'a mut Arena,
+    consts: &'a mut Consts,
+    mode: Mode,
+    stmts: Vec<Stmt>,
+    n_vars: u32,
+    temps: HashSet<ExprId>,
+    var_of: HashMap<ExprId, u32>,
+    /// sin(u) ↔ cos(u) when both are needed.
+    partner: HashMap<ExprId, ExprId>,
+    literal_cache: HashMap<ExprId, f64>,
+}
+
+impl<'a> Lowerer<'a> {
+    fn new(arena: &'a mut Arena, consts: &'a mut Consts, mode: Mode) -> Self {
+        Lowerer {
+            arena,
+            consts,
+            mode,
+            stmts: Vec::new(),
+            n_vars: 0,
+            temps: HashSet::new(),
+            var_of: HashMap::new(),
+            partner: HashMap::new(),
+            literal_cache: HashMap::new(),
+        }
+    }
+
+    /// A function storing each root into its output slot.
+    fn store_all(mut self, roots: &[ExprId], kind: Kind, check_finite: bool) -> Function {
+        self.schedule(roots, false);
+        for (slot, &r) in roots.iter().enumerate() {
+            let value = self.operand(r);
+            self.stmts.push(Stmt::Store {
+                slot: slot as u32,
+                value,
+            });
+        }
+        if check_finite {
+            self.stmts.push(Stmt::RequireFiniteOutputs {
+                code: CODE_NON_FINITE,
+            });
+        }
+        Function {
+            kind,
+            stmts: self.stmts,
+            n_out: roots.len(),
+            n_vars: self.n_vars,
+        }
+    }
+
+    /// Schedules `roots` and returns each as a leaf expression (a temporary,
+    /// an input or a literal), for code that uses them further.
+    fn values(&mut self, roots: &[ExprId]) -> Vec<Expr> {
+        self.schedule(roots, true);
+        roots.iter().map(|&r| self.operand(r)).collect()
+    }
+
+    fn has_symbols(&self, e: ExprId) -> bool {
+        !self.arena.is_parameter_only(e)
+            || self
+                .arena
+                .reachable(&[e])
+                .iter()
+                .any(|&n| matches!(self.arena.node(n), Node::Sym(_)))
+    }
+
+    fn is_literal(&mut self, e: ExprId) -> bool {
+        if self.literal_cache.contains_key(&e) {
+            return true;
+        }
+        if !self.arena.is_parameter_only(e) {
+            return false;
+        }
+        if let Some(n) = self.arena.as_num(e) {
+            self.literal_cache.insert(e, n.to_f64());
+            return true;
+        }
+        if self.has_symbols(e) {
+            return false;
+        }
+        let v = Evaluator::new(self.arena, &[e]).eval(&Inputs::default())[0];
+        self.literal_cache.insert(e, v);
+        true
+    }
+
+    fn is_leaf(&mut self, e: ExprId) -> bool {
+        match self.arena.node(e) {
+            Node::Sym(_) | Node::Rat(_) | Node::Float(_) => true,
+            _ => match self.mode {
+                Mode::Step => self.arena.is_parameter_only(e),
+                Mode::Prepare => self.is_literal(e),
+            },
+        }
+    }
+
+    fn leaf(&mut self, e: ExprId) -> Expr {
+        if let Node::Sym(s) = self.arena.node(e) {
+            return Expr::Input(match *s {
+                Symbol::Coord(i) => Input::Coord(i),
+                Symbol::Speed(i) => Input::Speed(i),
+                Symbol::Param(i) if self.mode == Mode::Prepare => Input::Param(i),
+                Symbol::Param(_) => Input::Const(self.consts.get(e)),
+                Symbol::Accel(_) => unreachable!("M and f have no accelerations"),
+            });
+        }
+        if self.is_literal(e) {
+            return Expr::Lit(self.literal_cache[&e]);
+        }
+        Expr::Input(Input::Const(self.consts.get(e)))
+    }
+
+    /// Decides which nodes get temporaries, then emits them in id order.
+    fn schedule(&mut self, roots: &[ExprId], roots_are_values: bool) {
+        // Reachable non-leaf nodes and their use counts.
+        let mut uses: HashMap<ExprId, u32> = HashMap::new();
+        let mut stack: Vec<ExprId> = Vec::new();
+        for &r in roots {
+            if !self.is_leaf(r) {
+                *uses.entry(r).or_default() += if roots_are_values { 2 } else { 1 };
+                stack.push(r);
+            }
+        }
+        let mut seen: HashSet<ExprId> = HashSet::new();
+        while let Some(e) = stack.pop() {
+            if !seen.insert(e) {
+                continue;
+            }
+            for c in self.arena.operands(e) {
+                if !self.is_leaf(c) {
+                    *uses.entry(c).or_default() += 1;
+                    stack.push(c);
+                }
+            }
+        }
+        let mut order: Vec<ExprId> = seen.into_iter().collect();
+        order.sort_unstable();
+        let present: HashSet<ExprId> = order.iter().copied().collect();
+        let mut depth: HashMap<ExprId, u32> = HashMap::new();
+        for &e in &order {
+            let mut temp = uses[&e] >= 2;
+            match self.arena.node(e).clone() {
+                Node::Func(f @ (Func::Sin | Func::Cos), u) => {
+                    let other = if f == Func::Sin { Func::Cos } else { Func::Sin };
+                    if let Some(p) = self.arena_lookup_func(other, u)
+                        && present.contains(&p)
+                    {
+                        self.partner.insert(e, p);
+                        temp = true;
+                    }
+                }
+                Node::Pow(b, x) => {
+                    if let Some(n) = self.arena.as_num(x)
+                        && needs_base_twice(n)
+                        && present.contains(&b)
+                    {
+                        self.temps.insert(b);
+                        depth.insert(b, 0);
+                    }
+                }
+                _ => {}
+            }
+            let d = 1 + self
+                .arena
+                .operands(e)
+                .iter()
+                .map(|c| depth.get(c).copied().unwrap_or(0))
+                .max()
+                .unwrap_or(0);
+            if temp || d > MAX_INLINE_DEPTH {
+                self.temps.insert(e);
+            }
+            let d = if self.temps.contains(&e) { 0 } else { d };
+            depth.insert(e, d);
+        }
+        // Partners of temporaries are temporaries too.
+        for (a, b) in self.partner.clone() {
+            self.temps.insert(a);
+            self.temps.insert(b);
+        }
+        for e in order {
+            if !self.temps.contains(&e) || self.var_of.contains_key(&e) {
+                continue;
+            }
+            if let Some(&p) = self.partner.get(&e) {
+                let (sin, cos) = if matches!(self.arena.node(e), Node::Func(Func::Sin, _)) {
+                    (e, p)
+                } else {
+                    (p, e)
+                };
+                let Node::Func(_, u) = *self.arena.node(e) else {
+                    unreachable!("partners are functions")
+                };
+                let arg = self.operand(u);
+                let (vs, vc) = (self.fresh(), self.fresh());
+                self.var_of.insert(sin, vs);
+                self.var_of.insert(cos, vc);
+                self.stmts.push(Stmt::SinCos {
+                    sin: vs,
+                    cos: vc,
+                    arg,
+                });
+                continue;
+            }
+            let value = self.build(e);
+            let var = self.fresh();
+            self.var_of.insert(e, var);
+            self.stmts.push(Stmt::Let { var, value });
+        }
+    }
+
+    fn arena_lookup_func(&mut self, f: Func, u: ExprId) -> Option<ExprId> {
+        // Interning is idempotent, so asking for the node finds it if it exists;
+        // a node created here is simply never reachable.
+        Some(self.arena.func(f, u))
+    }
+
+    fn fresh(&mut self) -> u32 {
+        self.n_vars += 1;
+        self.n_vars - 1
+    }
+
+    /// An expression for `e` as an operand: a leaf, a temporary, or inline.
+    fn operand(&mut self, e: ExprId) -> Expr {
+        if self.is_leaf(e) {
+            return self.leaf(e);
+        }
+        if let Some(&v) = self.var_of.get(&e) {
+            return Expr::Var(v);
+        }
+        self.build(e)
+    }
+
+    fn build(&mut self, e: ExprId) -> Expr {
+        let (neg, x) = self.build_signed(e);
+        if neg { Expr::Neg(Box::new(x)) } else { x }
+    }
+
+    /// The expression with its sign taken out, so sums can subtract.
+    fn build_signed(&mut self, e: ExprId) -> (bool, Expr) {
+        match self.arena.node(e).clone() {
+            Node::Add(terms) => (false, self.sum(&terms)),
+            Node::Mul(fs) => self.product(&fs),
+            Node::Pow(b, x) => (false, self.power(b, x)),
+            Node::Func(f, u) => (false, Expr::Call(f, Box::new(self.operand(u)))),
+            Node::Atan2(y, x) => (
+                false,
+                Expr::Atan2(Box::new(self.operand(y)), Box::new(self.operand(x))),
+            ),
+            Node::Select(c, a, b) => (
+                false,
+                Expr::Select(
+                    Box::new(self.operand(c)),
+                    Box::new(self.operand(a)),
+                    Box::new(self.operand(b)),
+                ),
+            ),
+            _ => (false, self.leaf(e)),
+        }
+    }
+
+    /// A term of a sum, with its sign.
+    fn term(&mut self, t: ExprId) -> (bool, Expr) {
+        if self.is_leaf(t) {
+            return match self.leaf(t) {
+                Expr::Lit(v) if v < 0.0 => (true, Expr::Lit(-v)),
+                x => (false, x),
+            };
+        }
+        if let Some(&v) = self.var_of.get(&t) {
+            return (false, Expr::Var(v));
+        }
+        self.build_signed(t)
+    }
+
+    fn sum(&mut self, terms: &[ExprId]) -> Expr {
+        // Parameter-only terms are summed once, in prepare.
+        let (fixed, varying): (Vec<ExprId>, Vec<ExprId>) = terms
+            .iter()
+            .partition(|&&t| self.mode == Mode::Step && self.arena.is_parameter_only(t));
+        let mut out: Vec<(bool, Expr)> = Vec::new();
+        if !fixed.is_empty() {
+            let g = if fixed.len() == 1 {
+                fixed[0]
+            } else {
+                self.arena.add(&fixed)
+            };
+            out.push(self.term(g));
+        }
+        for t in varying {
+            out.push(self.term(t));
+        }
+        if let Some(k) = out.iter().position(|t| !t.0) {
+            let first = out.remove(k);
+            out.insert(0, first);
+        }
+        if out.len() == 1 {
+            let (neg, x) = out.pop().expect("one term");
+            return if neg { Expr::Neg(Box::new(x)) } else { x };
+        }
+        Expr::Sum(out)
+    }
+
+    fn product(&mut self, fs: &[ExprId]) -> (bool, Expr) {
+        let mut coeff = Num::Rat(Rational::ONE);
+        let mut fixed: Vec<ExprId> = Vec::new();
+        let mut varying: Vec<ExprId> = Vec::new();
+        for &f in fs {
+            if let Some(n) = self.arena.as_num(f) {
+                coeff = coeff.times(n);
+            } else if self.mode == Mode::Step && self.arena.is_parameter_only(f) {
+                fixed.push(f);
+            } else {
+                varying.push(f);
+            }
+        }
+        let mut neg = false;
+        let mut num: Vec<Expr> = Vec::new();
+        if fixed.is_empty() {
+            neg = coeff.is_negative();
+            let mag = coeff.to_f64().abs();
+            if mag != 1.0 {
+                num.push(Expr::Lit(mag));
+            }
+        } else {
+            // The coefficient and the parameter-only factors are one constant.
+            let c = self.arena.num(coeff);
+            let mut g = fixed;
+            g.push(c);
+            let g = self.arena.mul(&g);
+            num.push(self.leaf(g));
+        }
+        let mut den: Vec<Expr> = Vec::new();
+        for f in varying {
+            if let Node::Pow(b, x) = self.arena.node(f).clone()
+                && !self.var_of.contains_key(&f)
+                && let Some(n) = self.arena.as_num(x)
+                && n.is_negative()
+            {
+                let pos = self.arena.num(n.times(Num::Rat(Rational::MINUS_ONE)));
+                den.push(self.power(b, pos));
+                continue;
+            }
+            num.push(self.operand(f));
+        }
+        let numer = match num.len() {
+            0 => Expr::Lit(1.0),
+            1 => num.pop().expect("one factor"),
+            _ => Expr::Mul(num),
+        };
+        let value = match den.len() {
+            0 => numer,
+            1 => Expr::Div(Box::new(numer), Box::new(den.pop().expect("one factor"))),
+            _ => Expr::Div(Box::new(numer), Box::new(Expr::Mul(den))),
+        };
+        (neg, value)
+    }
+
+    /// `b^x`: multiplication chains for integers, sqrt for halves.
+    fn power(&mut self, b: ExprId, x: ExprId) -> Expr {
+        let base = self.operand(b);
+        let Some(n) = self.arena.as_num(x) else {
+            let e = self.operand(x);
+            return Expr::Powf(Box::new(base), Box::new(e));
+        };
+        let twice = n.times(Num::Rat(Rational::integer(2)));
+        match (n, twice) {
+            (Num::Rat(r), _) if r.is_integer() => {
+                let k = r.numer();
+                let p = self.chain(base, k.unsigned_abs());
+                if k < 0 {
+                    Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(p))
+                } else {
+                    p
+                }
+            }
+            (_, Num::Rat(r2)) if r2.is_integer() => {
+                let k = r2.numer();
+                let s = Expr::Sqrt(Box::new(base.clone()));
+                let whole = (k.unsigned_abs() - 1) / 2;
+                let p = if whole == 0 {
+                    s
+                } else {
+                    Expr::Mul(vec![self.chain(base, whole), s])
+                };
+                if k < 0 {
+                    Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(p))
+                } else {
+                    p
+                }
+            }
+            _ => Expr::Powf(Box::new(base), Box::new(Expr::Lit(n.to_f64()))),
+        }
+    }
+
+    /// base^k by multiplication: a product for small k, repeated squaring
+    /// through temporaries beyond.
+    fn chain(&mut self, base: Expr, k: u64) -> Expr {
+        match k {
+            0 => Expr::Lit(1.0),
+            1..=4 => {
+                if k == 1 {
+                    base
+                } else {
+                    Expr::Mul(vec![base; k as usize])
+                }
+            }
+            _ => {
+                let mut acc: Option<Expr> = None;
+                let mut sq = base;
+                let mut k = k;
+                loop {
+                    if k & 1 == 1 {
+                        acc = Some(match acc {
+                            None => sq.clone(),
+                            Some(a) => Expr::Mul(vec![a, sq.clone()]),
+                        });
+                    }
+                    k >>= 1;
+                    if k == 0 {
+                        break;
+                    }
+                    let v = self.fresh();
+                    self.stmts.push(Stmt::Let {
+                        var: v,
+                        value: Expr::Mul(vec![sq.clone(), sq]),
+                    });
+                    sq = Expr::Var(v);
+                }
+                acc.expect("k > 0")
+            }
+        }
+    }
+}
+
+/// Whether `b^n` reads `b` more than once when lowered.
+fn needs_base_twice(n: Num) -> bool {
+    let twice = n.times(Num::Rat(Rational::integer(2))).to_f64();
+    let k = n.to_f64().abs();
+    (k >= 2.0 && k == k.trunc()) || (twice == twice.trunc() && twice.abs() >= 3.0)
+}

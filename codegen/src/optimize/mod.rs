@@ -1,0 +1,185 @@
+//! The optimizer: from a model's expressions to straight-line programs, the
+//! one intermediate representation every emitter prints.
+//!
+//! Per generated function, the reachable part of the shared DAG is
+//! scheduled in id order (a topological order); a node gets a temporary only
+//! when it is used more than once; integer powers become multiplication
+//! chains; a shared `x^-1` is one reciprocal; sin and cos of one argument are
+//! computed together; and every subexpression that depends on parameters
+//! only is moved into `prepare`, which fills the constants array `c` once
+//! per parameter set.
+//!
+//! **Invariant:** the IR knows nothing of mechanics or of any target
+//! language; emitters know nothing of expressions or mechanics.
+
+mod count;
+mod lower;
+mod solve;
+
+pub use count::OpCounts;
+
+use crate::expr::Func;
+use crate::model::Model;
+
+/// A value a function reads from its arguments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Input {
+    /// q_i: `q[i]`, or `x[i]` in functions of the state.
+    Coord(u32),
+    /// q̇_i: `qd[i]`, or `x[NQ + i]`.
+    Speed(u32),
+    /// A parameter-only constant, `c[k]`, filled by `prepare`.
+    Const(u32),
+    /// A parameter, `p[i]` (only `prepare` reads parameters).
+    Param(u32),
+}
+
+/// An expression tree of the IR. Leaves are inputs, temporaries and literals.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Expr {
+    Input(Input),
+    Var(u32),
+    Lit(f64),
+    /// Σ ±term; `true` marks a subtracted term. The first term is positive
+    /// unless every term is negative.
+    Sum(Vec<(bool, Expr)>),
+    Neg(Box<Expr>),
+    Mul(Vec<Expr>),
+    Div(Box<Expr>, Box<Expr>),
+    Sqrt(Box<Expr>),
+    Call(Func, Box<Expr>),
+    Atan2(Box<Expr>, Box<Expr>),
+    Powf(Box<Expr>, Box<Expr>),
+    /// `if cond > 0 { a } else { b }`.
+    Select(Box<Expr>, Box<Expr>, Box<Expr>),
+}
+
+/// One statement of a straight-line program.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stmt {
+    /// `let t{var} = value;`
+    Let { var: u32, value: Expr },
+    /// `let (t{sin}, t{cos}) = arg.sin_cos();`
+    SinCos { sin: u32, cos: u32, arg: Expr },
+    /// `out[slot] = value;`
+    Store { slot: u32, value: Expr },
+    /// Return `code` unless `value > tol·|scale|` (a pivot of the solve).
+    RequirePivot { value: Expr, scale: Expr, code: i32 },
+    /// Return `code` unless every stored output is finite.
+    RequireFiniteOutputs { code: i32 },
+}
+
+/// What a generated function computes, which fixes its signature.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Prepare,
+    MassMatrix,
+    Forcing,
+    Rhs,
+    Energy,
+    Outputs,
+}
+
+impl Kind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Prepare => "prepare",
+            Kind::MassMatrix => "mass_matrix",
+            Kind::Forcing => "forcing",
+            Kind::Rhs => "rhs",
+            Kind::Energy => "energy",
+            Kind::Outputs => "outputs",
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Function {
+    pub kind: Kind,
+    pub stmts: Vec<Stmt>,
+    /// Length of the output array (1 for energy, which returns its value).
+    pub n_out: usize,
+    /// Number of temporaries.
+    pub n_vars: u32,
+}
+
+impl Function {
+    pub fn op_counts(&self) -> OpCounts {
+        count::count(&self.stmts)
+    }
+}
+
+/// Everything generated for one model.
+#[derive(Clone, Debug)]
+pub struct Program {
+    pub model_name: String,
+    pub source_file: String,
+    pub nq: usize,
+    pub np: usize,
+    pub nc: usize,
+    pub ny: usize,
+    pub coordinates: Vec<(String, f64, f64)>,
+    pub parameters: Vec<(String, f64)>,
+    pub outputs: Vec<String>,
+    pub functions: Vec<Function>,
+}
+
+/// Relative pivot tolerance of the generated solve: M is declared singular
+/// when a pivot falls below this fraction of its diagonal entry.
+pub const PIVOT_TOLERANCE: f64 = 1e-12;
+
+/// Return codes of the generated int functions.
+pub const CODE_SINGULAR: i32 = 1;
+pub const CODE_NON_FINITE: i32 = 2;
+
+impl Program {
+    /// Optimizes every function of `model`.
+    pub fn build(model: &Model) -> Program {
+        lower::build(model)
+    }
+
+    pub fn function(&self, kind: Kind) -> &Function {
+        self.functions
+            .iter()
+            .find(|f| f.kind == kind)
+            .expect("every kind is generated")
+    }
+}
+
+/// Every input a function reads, sorted and deduplicated.
+pub fn inputs_used(f: &Function) -> Vec<Input> {
+    let mut out = Vec::new();
+    let mut stack: Vec<&Expr> = Vec::new();
+    for s in &f.stmts {
+        match s {
+            Stmt::Let { value, .. } | Stmt::Store { value, .. } => stack.push(value),
+            Stmt::SinCos { arg, .. } => stack.push(arg),
+            Stmt::RequirePivot { value, scale, .. } => {
+                stack.push(value);
+                stack.push(scale);
+            }
+            Stmt::RequireFiniteOutputs { .. } => {}
+        }
+    }
+    while let Some(e) = stack.pop() {
+        match e {
+            Expr::Input(i) => out.push(*i),
+            Expr::Var(_) | Expr::Lit(_) => {}
+            Expr::Sum(ts) => stack.extend(ts.iter().map(|t| &t.1)),
+            Expr::Mul(fs) => stack.extend(fs),
+            Expr::Neg(a) | Expr::Sqrt(a) | Expr::Call(_, a) => stack.push(a),
+            Expr::Div(a, b) | Expr::Atan2(a, b) | Expr::Powf(a, b) => {
+                stack.push(a);
+                stack.push(b);
+            }
+            Expr::Select(c, a, b) => {
+                stack.push(c);
+                stack.push(a);
+                stack.push(b);
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
