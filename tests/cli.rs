@@ -34,7 +34,8 @@ fn show_prints_the_seed() {
     assert_eq!(code, 0);
     assert!(out.contains("  theta  initial value 1.2, initial speed 0.5"));
     assert!(out.contains("  R = 1\n"));
-    assert!(out.contains("T = m*("));
+    // SymPy (simplified): R**2*m*(sin(theta(t))**2*Derivative(phi(t), t)**2 + Derivative(theta(t), t)**2)/2
+    assert!(out.contains("T = R**2*m*Derivative(theta(t), t)**2/2 + R**2*m*sin(theta(t))**2*Derivative(phi(t), t)**2/2\n"), "{out}");
     assert!(out.contains("Derivative(theta(t), t)"));
     assert!(out.contains("  L_tot = R*acos("));
     assert!(out.contains("M[1,1] = "));

@@ -46,7 +46,11 @@ impl fmt::Display for Diagnostic {
 impl std::error::Error for Diagnostic {}
 
 /// Everything the library can fail with.
-#[derive(Debug, thiserror::Error)]
+///
+/// `Debug` prints the same text as `Display`, so that a build script whose
+/// `main` returns this error fails with the `file:line:col` diagnostic
+/// rather than a struct dump.
+#[derive(thiserror::Error)]
 pub enum Error {
     /// The model source is wrong; the diagnostic says where and why.
     #[error("{0}")]
@@ -63,5 +67,11 @@ pub enum Error {
 impl From<Diagnostic> for Error {
     fn from(d: Diagnostic) -> Error {
         Error::Model(Box::new(d))
+    }
+}
+
+impl fmt::Debug for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(self, f)
     }
 }

@@ -228,6 +228,9 @@ fn unused_args(p: &Program, f: &Function) -> Vec<&'static str> {
     if f.kind == Kind::Rhs {
         out.push("t");
     }
+    if f.n_out == 0 && f.kind != Kind::Energy {
+        out.push(out_name(f.kind));
+    }
     out
 }
 
@@ -255,12 +258,15 @@ fn function(w: &mut SourceWriter, p: &Program, f: &Function) {
                 }
             }
             Stmt::RequirePivot { value, scale, code } => {
-                w.line(format!(
-                    "if (!({} > {} * fabs({}))) {{",
-                    pr(value),
-                    float_literal(PIVOT_TOLERANCE),
-                    pr(scale)
-                ));
+                match scale {
+                    Some(sc) => w.line(format!(
+                        "if (!({} > {} * fabs({}))) {{",
+                        wrap(p, f.kind, value, 2),
+                        float_literal(PIVOT_TOLERANCE),
+                        pr(sc)
+                    )),
+                    None => w.line(format!("if (!({} > 0.0)) {{", wrap(p, f.kind, value, 2))),
+                }
                 w.indent();
                 w.line(format!("return {};", code_name(&up, *code)));
                 w.dedent();
@@ -312,6 +318,7 @@ fn expr(p: &Program, kind: Kind, e: &Expr, _depth: u8) -> String {
     match e {
         Expr::Input(i) => input_name(p, kind, *i),
         Expr::Var(v) => format!("t{v}"),
+        Expr::Lit(v) if *v < 0.0 => format!("({})", float_literal(*v)),
         Expr::Lit(v) => float_literal(*v),
         Expr::Sum(ts) => {
             let mut s = String::new();

@@ -177,7 +177,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
                 #[doc = #doc]
                 #[inline]
                 pub fn prepare(#p_arg: &[f64; #np]) -> [f64; #nc] {
-                    let #mutc c = [0.0; #nc];
+                    let #mutc c: [f64; #nc] = [0.0; #nc];
                     #body
                     c
                 }
@@ -189,7 +189,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
                 #[doc = #doc]
                 #[inline]
                 pub fn mass_matrix(#q: &[f64; #nq], #c_arg: &[f64; #nc]) -> Result<[f64; #nqq], ::sinew::Error> {
-                    let mut m = [0.0; #nqq];
+                    let mut m: [f64; #nqq] = [0.0; #nqq];
                     #body
                     Ok(m)
                 }
@@ -202,7 +202,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
                 #[doc = #doc]
                 #[inline]
                 pub fn forcing(#q: &[f64; #nq], #qd: &[f64; #nq], #c_arg: &[f64; #nc]) -> Result<[f64; #nq], ::sinew::Error> {
-                    let mut f = [0.0; #nq];
+                    let mut f: [f64; #nq] = [0.0; #nq];
                     #body
                     Ok(f)
                 }
@@ -217,7 +217,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
                 #[doc = #doc]
                 #[inline]
                 pub fn rhs(_t: f64, #x: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<[f64; #nx], ::sinew::Error> {
-                    let mut xdot = [0.0; #nx];
+                    let mut xdot: [f64; #nx] = [0.0; #nx];
                     #body
                     Ok(xdot)
                 }
@@ -247,7 +247,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
                 #[doc = #doc]
                 #[inline]
                 pub fn outputs(#x: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<[f64; #ny], ::sinew::Error> {
-                    let #muty y = [0.0; #ny];
+                    let #muty y: [f64; #ny] = [0.0; #ny];
                     #body
                     Ok(y)
                 }
@@ -295,13 +295,22 @@ fn body(p: &Program, f: &Function) -> TokenStream {
             }
             Stmt::RequirePivot { value, scale, code } => {
                 let v = wrap(p, f.kind, value, 6);
-                let sc = wrap(p, f.kind, scale, 6);
-                let tol = lit(PIVOT_TOLERANCE);
                 let err = error(*code);
-                quote! {
-                    if !(#v > #tol * #sc.abs()) {
-                        return Err(#err);
+                match scale {
+                    Some(sc) => {
+                        let sc = expr(p, f.kind, sc);
+                        let tol = lit(PIVOT_TOLERANCE);
+                        quote! {
+                            if #v <= #tol * f64::abs(#sc) || #v.is_nan() {
+                                return Err(#err);
+                            }
+                        }
                     }
+                    None => quote! {
+                        if #v <= 0.0 || #v.is_nan() {
+                            return Err(#err);
+                        }
+                    },
                 }
             }
             Stmt::RequireFiniteOutputs { code } => {

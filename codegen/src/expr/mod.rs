@@ -17,6 +17,7 @@ mod diff;
 mod eval;
 mod number;
 mod print;
+mod subst;
 
 use std::collections::HashMap;
 

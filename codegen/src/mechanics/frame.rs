@@ -1,6 +1,9 @@
 //! Reference frames: a tree of orientations with direction cosine matrices
 //! and angular velocities, SymPy's conventions.
 
+// Matrix code reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use crate::expr::{Arena, ExprId};
 
 /// A 3×3 matrix of expressions, row-major.

@@ -4,6 +4,9 @@
 //! **Invariant:** this layer knows nothing about the model language's syntax;
 //! its errors are plain messages that the language attaches to a source span.
 
+// Matrix code reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 mod frame;
 mod vector;
 pub mod wrapping;

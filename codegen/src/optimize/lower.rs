@@ -1,5 +1,8 @@
 //! Lowering the DAG to straight-line statements.
 
+// Matrix code reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::{HashMap, HashSet};
 
 use super::{CODE_NON_FINITE, Expr, Function, Input, Kind, Program, Stmt, solve};

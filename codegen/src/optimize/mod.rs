@@ -63,8 +63,13 @@ pub enum Stmt {
     SinCos { sin: u32, cos: u32, arg: Expr },
     /// `out[slot] = value;`
     Store { slot: u32, value: Expr },
-    /// Return `code` unless `value > tol·|scale|` (a pivot of the solve).
-    RequirePivot { value: Expr, scale: Expr, code: i32 },
+    /// Return `code` unless `value > tol·|scale|`, or `value > 0` without a
+    /// scale (a pivot of the solve, against its diagonal entry of M).
+    RequirePivot {
+        value: Expr,
+        scale: Option<Expr>,
+        code: i32,
+    },
     /// Return `code` unless every stored output is finite.
     RequireFiniteOutputs { code: i32 },
 }
@@ -156,7 +161,7 @@ pub fn inputs_used(f: &Function) -> Vec<Input> {
             Stmt::SinCos { arg, .. } => stack.push(arg),
             Stmt::RequirePivot { value, scale, .. } => {
                 stack.push(value);
-                stack.push(scale);
+                stack.extend(scale);
             }
             Stmt::RequireFiniteOutputs { .. } => {}
         }

@@ -3,6 +3,9 @@
 //! Entries known to be zero are folded away, so a diagonal M costs one
 //! reciprocal and one product per coordinate.
 
+// Matrix code reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use super::{CODE_SINGULAR, Expr, Stmt};
 
 fn is_zero(e: &Expr) -> bool {
@@ -70,18 +73,26 @@ pub(super) fn ldlt(
             w[i][j] = bind(stmts, n_vars, minus_sum(&m[i][j], prods));
             l[i][j] = bind(stmts, n_vars, mul(&w[i][j], &inv_d[j]));
         }
-        let prods = (0..i).map(|k| mul(&w[i][k], &l[i][k])).collect();
+        let prods: Vec<Expr> = (0..i).map(|k| mul(&w[i][k], &l[i][k])).collect();
+        let eliminated = prods.iter().any(|p| !is_zero(p));
         let d = bind(stmts, n_vars, minus_sum(&m[i][i], prods));
-        stmts.push(Stmt::RequirePivot {
-            value: d.clone(),
-            scale: m[i][i].clone(),
-            code: CODE_SINGULAR,
-        });
-        inv_d[i] = bind(
-            stmts,
-            n_vars,
-            Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(d)),
-        );
+        match &d {
+            // A positive literal pivot needs no check.
+            Expr::Lit(v) if *v > 0.0 => {}
+            _ => stmts.push(Stmt::RequirePivot {
+                value: d.clone(),
+                scale: eliminated.then(|| m[i][i].clone()),
+                code: CODE_SINGULAR,
+            }),
+        }
+        inv_d[i] = match d {
+            Expr::Lit(v) => Expr::Lit(1.0 / v),
+            d => bind(
+                stmts,
+                n_vars,
+                Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(d)),
+            ),
+        };
     }
     // L z = f, then y = z / d.
     let mut y = vec![zero.clone(); n];

@@ -1,0 +1,72 @@
+//! A downstream crate using sinew the build.rs way: `build.rs` runs
+//! `sinew_codegen::Builder` over `models/*.rs`, and this crate includes the
+//! generated Rust and links the generated C.
+#![deny(warnings)]
+
+/// The seed: a muscle over a spherical bone.
+pub mod sphere_muscle {
+    include!(concat!(env!("OUT_DIR"), "/sphere_muscle.rs"));
+}
+
+/// Two rigid links, a spring muscle and dampers.
+pub mod double_pendulum {
+    include!(concat!(env!("OUT_DIR"), "/double_pendulum.rs"));
+}
+
+/// A muscle over a cylinder.
+pub mod cylinder_muscle {
+    include!(concat!(env!("OUT_DIR"), "/cylinder_muscle.rs"));
+}
+
+/// The same models' generated C, compiled by build.rs with the cc crate and
+/// linked statically. The declarations mirror `<model>.h`.
+pub mod c {
+    macro_rules! c_model {
+        ($prepare:ident, $mass:ident, $forcing:ident, $rhs:ident, $energy:ident, $outputs:ident, $abi:ident) => {
+            unsafe extern "C" {
+                pub fn $abi() -> u32;
+                pub fn $prepare(p: *const f64, c: *mut f64);
+                pub fn $mass(q: *const f64, c: *const f64, m: *mut f64) -> i32;
+                pub fn $forcing(q: *const f64, qd: *const f64, c: *const f64, f: *mut f64) -> i32;
+                pub fn $rhs(t: f64, x: *const f64, c: *const f64, xdot: *mut f64) -> i32;
+                pub fn $energy(x: *const f64, c: *const f64) -> f64;
+                pub fn $outputs(x: *const f64, c: *const f64, y: *mut f64) -> i32;
+            }
+        };
+    }
+    c_model!(
+        sphere_muscle_prepare,
+        sphere_muscle_mass_matrix,
+        sphere_muscle_forcing,
+        sphere_muscle_rhs,
+        sphere_muscle_energy,
+        sphere_muscle_outputs,
+        sphere_muscle_abi_version
+    );
+    c_model!(
+        double_pendulum_prepare,
+        double_pendulum_mass_matrix,
+        double_pendulum_forcing,
+        double_pendulum_rhs,
+        double_pendulum_energy,
+        double_pendulum_outputs,
+        double_pendulum_abi_version
+    );
+    c_model!(
+        cylinder_muscle_prepare,
+        cylinder_muscle_mass_matrix,
+        cylinder_muscle_forcing,
+        cylinder_muscle_rhs,
+        cylinder_muscle_energy,
+        cylinder_muscle_outputs,
+        cylinder_muscle_abi_version
+    );
+}
+
+/// A mass on a spring, with no parameters and no outputs.
+pub mod spring {
+    include!(concat!(env!("OUT_DIR"), "/spring.rs"));
+}
+
+/// The directory build.rs generated into (for tests that compile the C again).
+pub const OUT_DIR: &str = env!("OUT_DIR");

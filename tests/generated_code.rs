@@ -1,0 +1,286 @@
+//! The generated Rust and the generated C (linked by examples/build.rs)
+//! against the SymPy fixtures, and against each other.
+
+use sinew_examples::{
+    c, cylinder_muscle::CylinderMuscle, double_pendulum::DoublePendulum,
+    sphere_muscle::SphereMuscle,
+};
+
+fn fixture(name: &str) -> serde_json::Value {
+    let p = format!(
+        "{}/../tests/reference/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn close(got: f64, want: f64, tol: f64) -> bool {
+    (got - want).abs() <= tol * want.abs().max(1.0)
+}
+
+struct Point {
+    params: Vec<f64>,
+    x: Vec<f64>,
+    m: Vec<f64>,
+    f: Vec<f64>,
+    qdd: Vec<f64>,
+    e: f64,
+    y: Vec<f64>,
+}
+
+fn points(name: &str) -> Vec<Point> {
+    let fx = fixture(name);
+    let nums = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let pnames: Vec<String> = fx["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    let onames: Vec<String> = fx["outputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    fx["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| Point {
+            params: pnames
+                .iter()
+                .map(|n| p["params"][n].as_f64().unwrap())
+                .collect(),
+            x: nums(&p["q"]).into_iter().chain(nums(&p["qd"])).collect(),
+            m: p["M"].as_array().unwrap().iter().flat_map(nums).collect(),
+            f: nums(&p["f"]),
+            qdd: nums(&p["qdd"]),
+            e: p["T"].as_f64().unwrap() + p["V"].as_f64().unwrap(),
+            y: onames
+                .iter()
+                .map(|n| p["outputs"][n].as_f64().unwrap())
+                .collect(),
+        })
+        .collect()
+}
+
+/// Checks one model's generated Rust (`$ty`) and C (`$prefix_*`) at every
+/// fixture point: both against SymPy to 1e-11, and Rust against C to 1e-14.
+macro_rules! check_model {
+    ($name:literal, $ty:ty, $nq:literal, $np:literal, $nc:expr, $ny:literal,
+     $prep:ident, $mm:ident, $fo:ident, $rhs:ident, $en:ident, $out:ident) => {{
+        const NX: usize = 2 * $nq;
+        for (k, pt) in points($name).iter().enumerate() {
+            let p: [f64; $np] = pt.params.clone().try_into().unwrap();
+            let x: [f64; NX] = pt.x.clone().try_into().unwrap();
+            let q: [f64; $nq] = x[..$nq].try_into().unwrap();
+            let qd: [f64; $nq] = x[$nq..].try_into().unwrap();
+            let cr = <$ty>::prepare(&p);
+            let m = <$ty>::mass_matrix(&q, &cr).unwrap();
+            let f = <$ty>::forcing(&q, &qd, &cr).unwrap();
+            let xd = <$ty>::rhs(0.0, &x, &cr).unwrap();
+            let e = <$ty>::energy(&x, &cr);
+            let y = <$ty>::outputs(&x, &cr).unwrap();
+            let mut cc = [0.0; $nc];
+            let (mut mc, mut fc, mut xdc, mut yc) =
+                ([0.0; $nq * $nq], [0.0; $nq], [0.0; NX], [0.0; $ny]);
+            // SAFETY: every array has the length the generated header declares.
+            let ec = unsafe {
+                c::$prep(p.as_ptr(), cc.as_mut_ptr());
+                assert_eq!(c::$mm(q.as_ptr(), cc.as_ptr(), mc.as_mut_ptr()), 0);
+                assert_eq!(
+                    c::$fo(q.as_ptr(), qd.as_ptr(), cc.as_ptr(), fc.as_mut_ptr()),
+                    0
+                );
+                assert_eq!(c::$rhs(0.0, x.as_ptr(), cc.as_ptr(), xdc.as_mut_ptr()), 0);
+                assert_eq!(c::$out(x.as_ptr(), cc.as_ptr(), yc.as_mut_ptr()), 0);
+                c::$en(x.as_ptr(), cc.as_ptr())
+            };
+            let pairs = m
+                .iter()
+                .zip(&pt.m)
+                .map(|(a, b)| ("M", *a, *b))
+                .chain(f.iter().zip(&pt.f).map(|(a, b)| ("f", *a, *b)))
+                .chain(xd[$nq..].iter().zip(&pt.qdd).map(|(a, b)| ("qdd", *a, *b)))
+                .chain(std::iter::once(("energy", e, pt.e)))
+                .chain(y.iter().zip(&pt.y).map(|(a, b)| ("output", *a, *b)));
+            for (what, got, want) in pairs {
+                assert!(
+                    close(got, want, 1e-11),
+                    "{} point {k}: Rust {what} = {got}, SymPy {want}",
+                    $name
+                );
+            }
+            let rust_c = m
+                .iter()
+                .zip(&mc)
+                .chain(f.iter().zip(&fc))
+                .chain(xd.iter().zip(&xdc))
+                .chain(y.iter().zip(&yc))
+                .chain(std::iter::once((&e, &ec)));
+            for (a, b) in rust_c {
+                assert!(
+                    close(*a, *b, 1e-14),
+                    "{} point {k}: Rust {a} vs C {b}",
+                    $name
+                );
+            }
+        }
+    }};
+}
+
+#[test]
+fn seed_generated_rust_and_c_match_sympy_and_each_other() {
+    check_model!(
+        "sphere_muscle",
+        SphereMuscle,
+        2,
+        10,
+        SphereMuscle::NC,
+        1,
+        sphere_muscle_prepare,
+        sphere_muscle_mass_matrix,
+        sphere_muscle_forcing,
+        sphere_muscle_rhs,
+        sphere_muscle_energy,
+        sphere_muscle_outputs
+    );
+}
+
+#[test]
+fn double_pendulum_generated_rust_and_c_match_sympy_and_each_other() {
+    check_model!(
+        "double_pendulum",
+        DoublePendulum,
+        2,
+        14,
+        DoublePendulum::NC,
+        1,
+        double_pendulum_prepare,
+        double_pendulum_mass_matrix,
+        double_pendulum_forcing,
+        double_pendulum_rhs,
+        double_pendulum_energy,
+        double_pendulum_outputs
+    );
+}
+
+#[test]
+fn cylinder_generated_rust_and_c_match_sympy_and_each_other() {
+    check_model!(
+        "cylinder_muscle",
+        CylinderMuscle,
+        2,
+        8,
+        CylinderMuscle::NC,
+        1,
+        cylinder_muscle_prepare,
+        cylinder_muscle_mass_matrix,
+        cylinder_muscle_forcing,
+        cylinder_muscle_rhs,
+        cylinder_muscle_energy,
+        cylinder_muscle_outputs
+    );
+}
+
+#[test]
+fn singular_mass_matrix_is_an_error_code_not_a_nan() {
+    // θ = 0 is the sphere's pole: M = diag(mR², 0).
+    let cr = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
+    let x = [0.0, 0.3, 0.1, 0.1];
+    assert_eq!(
+        SphereMuscle::rhs(0.0, &x, &cr),
+        Err(sinew::Error::SingularMassMatrix)
+    );
+    let mut xd = [0.0; 4];
+    // SAFETY: arrays of the header's sizes.
+    let code = unsafe { c::sphere_muscle_rhs(0.0, x.as_ptr(), cr.as_ptr(), xd.as_mut_ptr()) };
+    assert_eq!(code, 1);
+}
+
+#[test]
+fn non_finite_input_is_an_error_code() {
+    let cr = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
+    let x = [1.0, f64::NAN, 0.1, 0.1];
+    assert_eq!(
+        SphereMuscle::rhs(0.0, &x, &cr),
+        Err(sinew::Error::NonFinite)
+    );
+    let mut y = [0.0; 1];
+    // SAFETY: arrays of the header's sizes.
+    let code = unsafe { c::sphere_muscle_outputs(x.as_ptr(), cr.as_ptr(), y.as_mut_ptr()) };
+    assert_eq!(code, 2);
+}
+
+#[test]
+fn the_system_trait_mirrors_the_inherent_functions() {
+    use sinew::System;
+    let mut cr = vec![0.0; <SphereMuscle as System>::NC];
+    <SphereMuscle as System>::prepare(<SphereMuscle as System>::DEFAULTS, &mut cr).unwrap();
+    let mut xd = [0.0; 4];
+    <SphereMuscle as System>::rhs(0.0, <SphereMuscle as System>::INITIAL_STATE, &cr, &mut xd)
+        .unwrap();
+    let direct = SphereMuscle::rhs(
+        0.0,
+        &SphereMuscle::INITIAL_STATE,
+        &SphereMuscle::prepare(&SphereMuscle::DEFAULTS),
+    )
+    .unwrap();
+    assert_eq!(xd, direct);
+    let mut short = [0.0; 3];
+    assert_eq!(
+        <SphereMuscle as System>::rhs(0.0, &[0.0; 4], &cr, &mut short),
+        Err(sinew::Error::WrongLength)
+    );
+    // SAFETY: no arguments.
+    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 1);
+}
+
+#[test]
+fn the_c_program_prints_what_the_rust_program_prints() {
+    let root = format!("{}/..", env!("CARGO_MANIFEST_DIR"));
+    let out = std::env::temp_dir().join(format!("sinew-seed-c-{}", std::process::id()));
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let status = std::process::Command::new(&cc)
+        .args([
+            "-std=c99",
+            "-O2",
+            "-Wall",
+            "-Wextra",
+            "-Wpedantic",
+            "-Werror",
+            "-I",
+            sinew_examples::OUT_DIR,
+        ])
+        .arg(format!("{root}/examples/c/seed.c"))
+        .arg(format!("{}/sphere_muscle.c", sinew_examples::OUT_DIR))
+        .arg("-lm")
+        .arg("-o")
+        .arg(&out)
+        .status()
+        .expect("a C compiler runs");
+    assert!(status.success(), "compiling examples/c/seed.c failed");
+    let text =
+        String::from_utf8(std::process::Command::new(&out).output().unwrap().stdout).unwrap();
+    let c_vals: Vec<f64> = text
+        .split_whitespace()
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let cr = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
+    let x = SphereMuscle::INITIAL_STATE;
+    let mut rust_vals: Vec<f64> = SphereMuscle::rhs(0.0, &x, &cr).unwrap().to_vec();
+    rust_vals.push(SphereMuscle::energy(&x, &cr));
+    rust_vals.push(SphereMuscle::outputs(&x, &cr).unwrap()[0]);
+    assert_eq!(c_vals.len(), rust_vals.len(), "{text}");
+    for (a, b) in c_vals.iter().zip(&rust_vals) {
+        assert!(close(*a, *b, 1e-14), "C {a} vs Rust {b}");
+    }
+    let _ = std::fs::remove_file(out);
+}
