@@ -8,23 +8,10 @@ uint32_t sphere_muscle_abi_version(void) {
 }
 
 void sphere_muscle_prepare(const double *SPHERE_MUSCLE_RESTRICT p, double *SPHERE_MUSCLE_RESTRICT c) {
-    const double t0 = p[4] * p[4];
-    const double t1 = p[5] * p[5];
-    const double t2 = p[6] * p[6];
-    const double t3 = t0 + t1 + t2;
-    const double t4 = p[0] * p[0];
-    const double t5 = p[7] * p[7];
-    const double t6 = p[8] * p[8];
-    const double t7 = p[9] * p[9];
-    const double t8 = t5 + t6 + t7;
-    const double t9 = 1.0 / sqrt(t3);
-    const double t10 = 1.0 / sqrt(t8);
-    const double t11 = 1.0 / t3;
-    const double t12 = 1.0 / t8;
-    const double t13 = 1.0 / sqrt(t0 * t4 * t11 + t1 * t4 * t11 + t2 * t4 * t11);
-    const double t14 = 1.0 / sqrt(t4 * t5 * t12 + t4 * t6 * t12 + t4 * t7 * t12);
-    const double t15 = p[0] * acos(p[4] * p[7] * t4 * t9 * t10 * t13 * t14 + p[5] * p[8] * t4 * t9 * t10 * t13 * t14 + p[6] * p[9] * t4 * t9 * t10 * t13 * t14);
-    c[0] = p[1] * t4;
+    const double t0 = p[0] * p[0];
+    const double t1 = 1.0 / (p[0] * p[0]);
+    const double t2 = p[0] * acos(t0 * (p[4] * p[7] * t1 + p[5] * p[8] * t1 + p[6] * p[9] * t1) / (sqrt(p[4] * p[4] + p[5] * p[5] + p[6] * p[6]) * sqrt(p[7] * p[7] + p[8] * p[8] + p[9] * p[9])));
+    c[0] = p[1] * t0;
     c[1] = p[0];
     c[2] = -p[4];
     c[3] = -p[5];
@@ -32,14 +19,13 @@ void sphere_muscle_prepare(const double *SPHERE_MUSCLE_RESTRICT p, double *SPHER
     c[5] = -p[7];
     c[6] = -p[8];
     c[7] = -p[9];
-    c[8] = t15 - p[3];
-    c[9] = -p[2];
-    c[10] = 2.0 * p[0];
-    c[11] = -(2.0 * p[0]);
-    c[12] = -(2.0 * p[1] * t4);
-    c[13] = 0.5 * p[1] * t4;
-    c[14] = 0.5 * p[2];
-    c[15] = t15;
+    c[8] = t2 - p[3];
+    c[9] = p[0] * p[1];
+    c[10] = -p[2];
+    c[11] = -(2.0 * p[0] * p[1]);
+    c[12] = t1 / p[1];
+    c[13] = p[2];
+    c[14] = t2;
 }
 
 int sphere_muscle_mass_matrix(const double *SPHERE_MUSCLE_RESTRICT q, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT M) {
@@ -68,15 +54,17 @@ int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT q, const double *
     const double t8 = c[3] + t5;
     const double t9 = c[4] + t6;
     const double t10 = t7 * t7 + t8 * t8 + t9 * t9;
-    const double t11 = c[5] + t4;
-    const double t12 = c[6] + t5;
-    const double t13 = c[7] + t6;
-    const double t14 = t11 * t11 + t12 * t12 + t13 * t13;
-    const double t15 = c[8] + sqrt(t10) + sqrt(t14);
-    const double t16 = 1.0 / sqrt(t14);
-    const double t17 = 1.0 / sqrt(t10);
-    f[0] = c[9] * t15 * (0.5 * (c[10] * t3 * t1 * t7 + c[10] * t2 * t1 * t8 + c[11] * t0 * t9) * t17 + 0.5 * (c[10] * t3 * t1 * t11 + c[10] * t2 * t1 * t12 + c[11] * t0 * t13) * t16) + c[0] * t0 * t1 * (qd[1] * qd[1]);
-    f[1] = c[9] * t15 * (0.5 * t17 * (c[11] * t0 * t2 * t7 + c[10] * t0 * t3 * t8) + 0.5 * t16 * (c[11] * t0 * t2 * t11 + c[10] * t0 * t3 * t12)) + c[12] * t0 * t1 * qd[0] * qd[1];
+    const double t11 = sqrt(t10);
+    const double t12 = c[5] + t4;
+    const double t13 = c[6] + t5;
+    const double t14 = c[7] + t6;
+    const double t15 = t12 * t12 + t13 * t13 + t14 * t14;
+    const double t16 = sqrt(t15);
+    const double t17 = 1.0 / t16;
+    const double t18 = 1.0 / t11;
+    const double t19 = c[8] + t11 + t16;
+    f[0] = c[1] * (c[9] * t0 * t1 * (qd[1] * qd[1]) + c[10] * t19 * (t17 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14) + t18 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
+    f[1] = c[1] * t0 * (c[11] * t1 * qd[0] * qd[1] + c[10] * t19 * (t17 * (t3 * t13 - t2 * t12) + t18 * (t3 * t8 - t2 * t7)));
     for (int i = 0; i < 2; ++i) {
         if (!isfinite(f[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
@@ -98,30 +86,31 @@ int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const do
     const double t8 = c[3] + t5;
     const double t9 = c[4] + t6;
     const double t10 = t7 * t7 + t8 * t8 + t9 * t9;
-    const double t11 = c[5] + t4;
-    const double t12 = c[6] + t5;
-    const double t13 = c[7] + t6;
-    const double t14 = t11 * t11 + t12 * t12 + t13 * t13;
-    const double t15 = c[8] + sqrt(t10) + sqrt(t14);
-    const double t16 = c[0] * (t0 * t0);
-    const double t17 = 1.0 / sqrt(t14);
-    const double t18 = 1.0 / sqrt(t10);
-    const double t19 = c[9] * t15 * (0.5 * (c[10] * t3 * t1 * t7 + c[10] * t2 * t1 * t8 + c[11] * t0 * t9) * t18 + 0.5 * (c[10] * t3 * t1 * t11 + c[10] * t2 * t1 * t12 + c[11] * t0 * t13) * t17) + c[0] * t0 * t1 * (x[3] * x[3]);
-    const double t20 = c[9] * t15 * (0.5 * t18 * (c[11] * t0 * t2 * t7 + c[10] * t0 * t3 * t8) + 0.5 * t17 * (c[11] * t0 * t2 * t11 + c[10] * t0 * t3 * t12)) + c[12] * t0 * t1 * x[2] * x[3];
+    const double t11 = sqrt(t10);
+    const double t12 = c[5] + t4;
+    const double t13 = c[6] + t5;
+    const double t14 = c[7] + t6;
+    const double t15 = t12 * t12 + t13 * t13 + t14 * t14;
+    const double t16 = sqrt(t15);
+    const double t17 = c[0] * (t0 * t0);
+    const double t18 = 1.0 / t16;
+    const double t19 = 1.0 / t11;
+    const double t20 = c[8] + t11 + t16;
+    const double t21 = c[1] * (c[9] * t0 * t1 * (x[3] * x[3]) + c[10] * t20 * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14) + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
+    const double t22 = c[1] * t0 * (c[11] * t1 * x[2] * x[3] + c[10] * t20 * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
     if (!(c[0] > 0.0)) {
         return SPHERE_MUSCLE_SINGULAR;
     }
-    const double t21 = 1.0 / c[0];
-    if (!(t16 > 0.0)) {
+    if (!(t17 > 0.0)) {
         return SPHERE_MUSCLE_SINGULAR;
     }
-    const double t22 = 1.0 / t16;
-    const double t23 = t20 * t22;
-    const double t24 = t19 * t21;
+    const double t23 = 1.0 / t17;
+    const double t24 = t22 * t23;
+    const double t25 = t21 * c[12];
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = t24;
-    xdot[3] = t23;
+    xdot[2] = t25;
+    xdot[3] = t24;
     for (int i = 0; i < 4; ++i) {
         if (!isfinite(xdot[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
@@ -145,7 +134,7 @@ double sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double
     const double t11 = c[6] + t5;
     const double t12 = c[7] + t6;
     const double t13 = c[8] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
-    return c[13] * (x[2] * x[2]) + c[13] * (t0 * t0) * (x[3] * x[3]) + c[14] * (t13 * t13);
+    return 0.5 * (c[13] * (t13 * t13) + c[1] * (c[9] * (x[2] * x[2]) + c[9] * (t0 * t0) * (x[3] * x[3])));
 }
 
 int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT y) {
@@ -162,7 +151,7 @@ int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *
     const double t10 = c[5] + t4;
     const double t11 = c[6] + t5;
     const double t12 = c[7] + t6;
-    y[0] = c[15] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
+    y[0] = c[14] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
     for (int i = 0; i < 1; ++i) {
         if (!isfinite(y[i])) {
             return SPHERE_MUSCLE_NON_FINITE;

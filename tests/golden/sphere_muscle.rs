@@ -14,7 +14,7 @@ impl SphereMuscle {
     pub const NQ: usize = 2;
     pub const NX: usize = 4;
     pub const NP: usize = 10;
-    pub const NC: usize = 16;
+    pub const NC: usize = 15;
     pub const NY: usize = 1;
     pub const PARAMETERS: [&'static str; 10] = [
         "R",
@@ -46,29 +46,16 @@ impl SphereMuscle {
     pub const INITIAL_STATE: [f64; 4] = [1.2, 0.4, 0.5, -0.8];
     /// The parameter-only constants; compute once per parameter set.
     #[inline]
-    pub fn prepare(p: &[f64; 10]) -> [f64; 16] {
-        let mut c: [f64; 16] = [0.0; 16];
-        let t0 = p[4] * p[4];
-        let t1 = p[5] * p[5];
-        let t2 = p[6] * p[6];
-        let t3 = t0 + t1 + t2;
-        let t4 = p[0] * p[0];
-        let t5 = p[7] * p[7];
-        let t6 = p[8] * p[8];
-        let t7 = p[9] * p[9];
-        let t8 = t5 + t6 + t7;
-        let t9 = 1.0 / t3.sqrt();
-        let t10 = 1.0 / t8.sqrt();
-        let t11 = 1.0 / t3;
-        let t12 = 1.0 / t8;
-        let t13 = 1.0 / (t0 * t4 * t11 + t1 * t4 * t11 + t2 * t4 * t11).sqrt();
-        let t14 = 1.0 / (t4 * t5 * t12 + t4 * t6 * t12 + t4 * t7 * t12).sqrt();
-        let t15 = p[0]
-            * (p[4] * p[7] * t4 * t9 * t10 * t13 * t14
-                + p[5] * p[8] * t4 * t9 * t10 * t13 * t14
-                + p[6] * p[9] * t4 * t9 * t10 * t13 * t14)
+    pub fn prepare(p: &[f64; 10]) -> [f64; 15] {
+        let mut c: [f64; 15] = [0.0; 15];
+        let t0 = p[0] * p[0];
+        let t1 = 1.0 / (p[0] * p[0]);
+        let t2 = p[0]
+            * (t0 * (p[4] * p[7] * t1 + p[5] * p[8] * t1 + p[6] * p[9] * t1)
+                / ((p[4] * p[4] + p[5] * p[5] + p[6] * p[6]).sqrt()
+                    * (p[7] * p[7] + p[8] * p[8] + p[9] * p[9]).sqrt()))
                 .acos();
-        c[0] = p[1] * t4;
+        c[0] = p[1] * t0;
         c[1] = p[0];
         c[2] = -p[4];
         c[3] = -p[5];
@@ -76,19 +63,18 @@ impl SphereMuscle {
         c[5] = -p[7];
         c[6] = -p[8];
         c[7] = -p[9];
-        c[8] = t15 - p[3];
-        c[9] = -p[2];
-        c[10] = 2.0 * p[0];
-        c[11] = -(2.0 * p[0]);
-        c[12] = -(2.0 * p[1] * t4);
-        c[13] = 0.5 * p[1] * t4;
-        c[14] = 0.5 * p[2];
-        c[15] = t15;
+        c[8] = t2 - p[3];
+        c[9] = p[0] * p[1];
+        c[10] = -p[2];
+        c[11] = -(2.0 * p[0] * p[1]);
+        c[12] = t1 / p[1];
+        c[13] = p[2];
+        c[14] = t2;
         c
     }
     /// M(q), row-major.
     #[inline]
-    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 16]) -> Result<[f64; 4], ::sinew::Error> {
+    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 15]) -> Result<[f64; 4], ::sinew::Error> {
         let mut m: [f64; 4] = [0.0; 4];
         let t0 = q[0].sin();
         m[0] = c[0];
@@ -105,7 +91,7 @@ impl SphereMuscle {
     pub fn forcing(
         q: &[f64; 2],
         qd: &[f64; 2],
-        c: &[f64; 16],
+        c: &[f64; 15],
     ) -> Result<[f64; 2], ::sinew::Error> {
         let mut f: [f64; 2] = [0.0; 2];
         let (t0, t1) = q[0].sin_cos();
@@ -117,23 +103,24 @@ impl SphereMuscle {
         let t8 = c[3] + t5;
         let t9 = c[4] + t6;
         let t10 = t7 * t7 + t8 * t8 + t9 * t9;
-        let t11 = c[5] + t4;
-        let t12 = c[6] + t5;
-        let t13 = c[7] + t6;
-        let t14 = t11 * t11 + t12 * t12 + t13 * t13;
-        let t15 = c[8] + t10.sqrt() + t14.sqrt();
-        let t16 = 1.0 / t14.sqrt();
-        let t17 = 1.0 / t10.sqrt();
-        f[0] = c[9] * t15
-            * (0.5 * (c[10] * t3 * t1 * t7 + c[10] * t2 * t1 * t8 + c[11] * t0 * t9)
-                * t17
-                + 0.5
-                    * (c[10] * t3 * t1 * t11 + c[10] * t2 * t1 * t12 + c[11] * t0 * t13)
-                    * t16) + c[0] * t0 * t1 * (qd[1] * qd[1]);
-        f[1] = c[9] * t15
-            * (0.5 * t17 * (c[11] * t0 * t2 * t7 + c[10] * t0 * t3 * t8)
-                + 0.5 * t16 * (c[11] * t0 * t2 * t11 + c[10] * t0 * t3 * t12))
-            + c[12] * t0 * t1 * qd[0] * qd[1];
+        let t11 = t10.sqrt();
+        let t12 = c[5] + t4;
+        let t13 = c[6] + t5;
+        let t14 = c[7] + t6;
+        let t15 = t12 * t12 + t13 * t13 + t14 * t14;
+        let t16 = t15.sqrt();
+        let t17 = 1.0 / t16;
+        let t18 = 1.0 / t11;
+        let t19 = c[8] + t11 + t16;
+        f[0] = c[1]
+            * (c[9] * t0 * t1 * (qd[1] * qd[1])
+                + c[10] * t19
+                    * (t17 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14)
+                        + t18 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
+        f[1] = c[1] * t0
+            * (c[11] * t1 * qd[0] * qd[1]
+                + c[10] * t19
+                    * (t17 * (t3 * t13 - t2 * t12) + t18 * (t3 * t8 - t2 * t7)));
         if !f.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
@@ -144,7 +131,7 @@ impl SphereMuscle {
     pub fn rhs(
         _t: f64,
         x: &[f64; 4],
-        c: &[f64; 16],
+        c: &[f64; 15],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut xdot: [f64; 4] = [0.0; 4];
         let (t0, t1) = x[0].sin_cos();
@@ -156,38 +143,38 @@ impl SphereMuscle {
         let t8 = c[3] + t5;
         let t9 = c[4] + t6;
         let t10 = t7 * t7 + t8 * t8 + t9 * t9;
-        let t11 = c[5] + t4;
-        let t12 = c[6] + t5;
-        let t13 = c[7] + t6;
-        let t14 = t11 * t11 + t12 * t12 + t13 * t13;
-        let t15 = c[8] + t10.sqrt() + t14.sqrt();
-        let t16 = c[0] * (t0 * t0);
-        let t17 = 1.0 / t14.sqrt();
-        let t18 = 1.0 / t10.sqrt();
-        let t19 = c[9] * t15
-            * (0.5 * (c[10] * t3 * t1 * t7 + c[10] * t2 * t1 * t8 + c[11] * t0 * t9)
-                * t18
-                + 0.5
-                    * (c[10] * t3 * t1 * t11 + c[10] * t2 * t1 * t12 + c[11] * t0 * t13)
-                    * t17) + c[0] * t0 * t1 * (x[3] * x[3]);
-        let t20 = c[9] * t15
-            * (0.5 * t18 * (c[11] * t0 * t2 * t7 + c[10] * t0 * t3 * t8)
-                + 0.5 * t17 * (c[11] * t0 * t2 * t11 + c[10] * t0 * t3 * t12))
-            + c[12] * t0 * t1 * x[2] * x[3];
+        let t11 = t10.sqrt();
+        let t12 = c[5] + t4;
+        let t13 = c[6] + t5;
+        let t14 = c[7] + t6;
+        let t15 = t12 * t12 + t13 * t13 + t14 * t14;
+        let t16 = t15.sqrt();
+        let t17 = c[0] * (t0 * t0);
+        let t18 = 1.0 / t16;
+        let t19 = 1.0 / t11;
+        let t20 = c[8] + t11 + t16;
+        let t21 = c[1]
+            * (c[9] * t0 * t1 * (x[3] * x[3])
+                + c[10] * t20
+                    * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14)
+                        + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
+        let t22 = c[1] * t0
+            * (c[11] * t1 * x[2] * x[3]
+                + c[10] * t20
+                    * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
         if c[0] <= 0.0 || c[0].is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
         }
-        let t21 = 1.0 / c[0];
-        if t16 <= 0.0 || t16.is_nan() {
+        if t17 <= 0.0 || t17.is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
         }
-        let t22 = 1.0 / t16;
-        let t23 = t20 * t22;
-        let t24 = t19 * t21;
+        let t23 = 1.0 / t17;
+        let t24 = t22 * t23;
+        let t25 = t21 * c[12];
         xdot[0] = x[2];
         xdot[1] = x[3];
-        xdot[2] = t24;
-        xdot[3] = t23;
+        xdot[2] = t25;
+        xdot[3] = t24;
         if !xdot.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
@@ -195,7 +182,7 @@ impl SphereMuscle {
     }
     /// T + V.
     #[inline]
-    pub fn energy(x: &[f64; 4], c: &[f64; 16]) -> f64 {
+    pub fn energy(x: &[f64; 4], c: &[f64; 15]) -> f64 {
         let (t0, t1) = x[0].sin_cos();
         let (t2, t3) = x[1].sin_cos();
         let t4 = c[1] * t0 * t3;
@@ -209,11 +196,13 @@ impl SphereMuscle {
         let t12 = c[7] + t6;
         let t13 = c[8] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
-        c[13] * (x[2] * x[2]) + c[13] * (t0 * t0) * (x[3] * x[3]) + c[14] * (t13 * t13)
+        0.5
+            * (c[13] * (t13 * t13)
+                + c[1] * (c[9] * (x[2] * x[2]) + c[9] * (t0 * t0) * (x[3] * x[3])))
     }
     /// The named outputs.
     #[inline]
-    pub fn outputs(x: &[f64; 4], c: &[f64; 16]) -> Result<[f64; 1], ::sinew::Error> {
+    pub fn outputs(x: &[f64; 4], c: &[f64; 15]) -> Result<[f64; 1], ::sinew::Error> {
         let mut y: [f64; 1] = [0.0; 1];
         let (t0, t1) = x[0].sin_cos();
         let (t2, t3) = x[1].sin_cos();
@@ -226,7 +215,7 @@ impl SphereMuscle {
         let t10 = c[5] + t4;
         let t11 = c[6] + t5;
         let t12 = c[7] + t6;
-        y[0] = c[15] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
+        y[0] = c[14] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
         if !y.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
@@ -238,7 +227,7 @@ impl ::sinew::System for SphereMuscle {
     const NAME: &'static str = "sphere_muscle";
     const NQ: usize = 2;
     const NP: usize = 10;
-    const NC: usize = 16;
+    const NC: usize = 15;
     const NY: usize = 1;
     const COORDINATES: &'static [&'static str] = &Self::COORDINATES;
     const PARAMETERS: &'static [&'static str] = &Self::PARAMETERS;
@@ -246,7 +235,7 @@ impl ::sinew::System for SphereMuscle {
     const DEFAULTS: &'static [f64] = &Self::DEFAULTS;
     const INITIAL_STATE: &'static [f64] = &Self::INITIAL_STATE;
     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), ::sinew::Error> {
-        let out: &mut [f64; 16] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        let out: &mut [f64; 15] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         *out = Self::prepare(p.try_into().map_err(|_| ::sinew::Error::WrongLength)?);
         Ok(())
     }

@@ -44,29 +44,36 @@ pub(super) fn build(model: &Model) -> Program {
     let mut arena = model.arena.clone();
     let mut consts = Consts::default();
     let n = model.nq();
+    // Common factors out of sums, over everything the step functions compute.
+    let energy = arena.add2(model.kinetic_energy, model.potential_energy);
+    let mut all: Vec<ExprId> = model.mass_matrix.clone();
+    all.extend(&model.forcing);
+    all.push(energy);
+    all.extend(model.outputs.iter().map(|o| o.expr));
+    let all = super::factor::factor_sums(&mut arena, &all);
+    let (mass_matrix, rest) = all.split_at(n * n);
+    let (forcing, rest) = rest.split_at(n);
+    let (energy, outs) = (rest[0], rest[1..].to_vec());
     let mut functions = Vec::new();
 
     let mm = Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
-        &model.mass_matrix,
+        mass_matrix,
         Kind::MassMatrix,
         true,
     );
     functions.push(mm);
-    let fo = Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
-        &model.forcing,
-        Kind::Forcing,
-        true,
-    );
+    let fo =
+        Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(forcing, Kind::Forcing, true);
     functions.push(fo);
 
     // rhs: M's upper triangle and f as values, then the unrolled solve.
     let mut roots = Vec::new();
     for i in 0..n {
         for j in i..n {
-            roots.push(model.mass_matrix[i * n + j]);
+            roots.push(mass_matrix[i * n + j]);
         }
     }
-    roots.extend(&model.forcing);
+    roots.extend(forcing);
     let mut lw = Lowerer::new(&mut arena, &mut consts, Mode::Step);
     let values = lw.values(&roots);
     let mut m = vec![vec![Expr::Lit(0.0); n]; n];
@@ -79,7 +86,15 @@ pub(super) fn build(model: &Model) -> Program {
         }
     }
     let f: Vec<Expr> = it.collect();
-    let qdd = solve::ldlt(&mut lw.stmts, &mut lw.n_vars, &m, &f);
+    let mut stmts = std::mem::take(&mut lw.stmts);
+    let mut n_vars = lw.n_vars;
+    let qdd = solve::ldlt(&mut stmts, &mut n_vars, &m, &f, &mut |k| {
+        let node = lw.consts.ids[k as usize];
+        let r = lw.arena.recip(node);
+        lw.consts.get(r)
+    });
+    lw.stmts = stmts;
+    lw.n_vars = n_vars;
     for i in 0..n {
         lw.stmts.push(Stmt::Store {
             slot: i as u32,
@@ -102,13 +117,11 @@ pub(super) fn build(model: &Model) -> Program {
         n_vars: lw.n_vars,
     });
 
-    let energy = arena.add2(model.kinetic_energy, model.potential_energy);
     functions.push(Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
         &[energy],
         Kind::Energy,
         false,
     ));
-    let outs: Vec<ExprId> = model.outputs.iter().map(|o| o.expr).collect();
     functions.push(Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
         &outs,
         Kind::Outputs,
@@ -156,6 +169,8 @@ struct Lowerer<'a> {
     var_of: HashMap<ExprId, u32>,
     /// sin(u) ↔ cos(u) when both are needed.
     partner: HashMap<ExprId, ExprId>,
+    /// x → the node x^(1/2), when other half-integer powers of x can reuse it.
+    sqrt_of: HashMap<ExprId, ExprId>,
     literal_cache: HashMap<ExprId, f64>,
 }
 
@@ -170,6 +185,7 @@ impl<'a> Lowerer<'a> {
             temps: HashSet::new(),
             var_of: HashMap::new(),
             partner: HashMap::new(),
+            sqrt_of: HashMap::new(),
             literal_cache: HashMap::new(),
         }
     }
@@ -305,6 +321,19 @@ impl<'a> Lowerer<'a> {
                         self.temps.insert(b);
                         depth.insert(b, 0);
                     }
+                    // x^(k/2) next to sqrt(x): one sqrt, the rest by products.
+                    if let Some(n) = self.arena.as_num(x)
+                        && !n.is_one()
+                        && n.times(Num::Rat(Rational::integer(2))).to_f64().fract() == 0.0
+                        && n.to_f64().fract() != 0.0
+                    {
+                        let h = self.arena.rational(Rational::HALF);
+                        let s = self.arena.pow(b, h);
+                        if present.contains(&s) && s != e {
+                            self.sqrt_of.insert(b, s);
+                            self.temps.insert(s);
+                        }
+                    }
                 }
                 _ => {}
             }
@@ -357,6 +386,18 @@ impl<'a> Lowerer<'a> {
         }
     }
 
+    /// Emits a scheduled temporary ahead of its id order, for a user that
+    /// needs it sooner (its operands are older than that user, so ready).
+    fn ensure_emitted(&mut self, e: ExprId) {
+        if self.var_of.contains_key(&e) || !self.temps.contains(&e) {
+            return;
+        }
+        let value = self.build(e);
+        let var = self.fresh();
+        self.var_of.insert(e, var);
+        self.stmts.push(Stmt::Let { var, value });
+    }
+
     fn arena_lookup_func(&mut self, f: Func, u: ExprId) -> Option<ExprId> {
         // Interning is idempotent, so asking for the node finds it if it exists;
         // a node created here is simply never reachable.
@@ -389,6 +430,10 @@ impl<'a> Lowerer<'a> {
         match self.arena.node(e).clone() {
             Node::Add(terms) => (false, self.sum(&terms)),
             Node::Mul(fs) => self.product(&fs),
+            // The shared sqrt itself.
+            Node::Pow(b, _) if self.sqrt_of.get(&b) == Some(&e) => {
+                (false, Expr::Sqrt(Box::new(self.operand(b))))
+            }
             Node::Pow(b, x) => (false, self.power(b, x)),
             Node::Func(f, u) => (false, Expr::Call(f, Box::new(self.operand(u)))),
             Node::Atan2(y, x) => (
@@ -524,7 +569,13 @@ impl<'a> Lowerer<'a> {
             }
             (_, Num::Rat(r2)) if r2.is_integer() => {
                 let k = r2.numer();
-                let s = Expr::Sqrt(Box::new(base.clone()));
+                let s = match self.sqrt_of.get(&b).copied() {
+                    Some(node) => {
+                        self.ensure_emitted(node);
+                        self.operand(node)
+                    }
+                    None => Expr::Sqrt(Box::new(base.clone())),
+                };
                 let whole = (k.unsigned_abs() - 1) / 2;
                 let p = if whole == 0 {
                     s

@@ -13,6 +13,7 @@
 //! language; emitters know nothing of expressions or mechanics.
 
 mod count;
+mod factor;
 mod lower;
 mod solve;
 

@@ -1,0 +1,182 @@
+//! Common factors out of sums: Σ g·F·Xᵢ → g·F·Σ Xᵢ.
+//!
+//! Derivatives come out as sums whose terms share a coefficient and factors
+//! (`2R·cosθ·a + 2R·sinθ·b`); pulling those out saves one multiplication per
+//! term and lets the coefficient merge with the constants around it, which
+//! the parameter hoisting then folds into one `c[k]`.
+
+use std::collections::HashMap;
+
+use crate::expr::{Arena, ExprId, Node, Num, Rational};
+
+fn gcd(a: i64, b: i64) -> i64 {
+    let (mut a, mut b) = (a.unsigned_abs(), b.unsigned_abs());
+    while b != 0 {
+        let t = a % b;
+        a = b;
+        b = t;
+    }
+    a as i64
+}
+
+/// Rewrites every sum reachable from `roots`; returns the new roots.
+pub(super) fn factor_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
+    let mut done: HashMap<ExprId, ExprId> = HashMap::new();
+    for n in a.reachable(roots) {
+        let get = |x: &ExprId| done[x];
+        let new = match a.node(n).clone() {
+            Node::Add(xs) => {
+                let v: Vec<ExprId> = xs.iter().map(get).collect();
+                factor_one(a, &v)
+            }
+            Node::Mul(xs) => {
+                let v: Vec<ExprId> = xs.iter().map(get).collect();
+                a.mul(&v)
+            }
+            Node::Pow(b, x) => a.pow(get(&b), get(&x)),
+            Node::Func(f, x) => a.func(f, get(&x)),
+            Node::Atan2(y, x) => a.atan2(get(&y), get(&x)),
+            Node::Select(c, x, y) => a.select(get(&c), get(&x), get(&y)),
+            _ => n,
+        };
+        done.insert(n, new);
+    }
+    roots.iter().map(|r| done[r]).collect()
+}
+
+/// A term as (coefficient, [(base, exponent)]).
+fn split(a: &mut Arena, t: ExprId) -> (Num, Vec<(ExprId, ExprId)>) {
+    let factors: Vec<ExprId> = match a.node(t) {
+        Node::Mul(fs) => fs.to_vec(),
+        _ => vec![t],
+    };
+    let one = a.one();
+    let mut coeff = Num::Rat(Rational::ONE);
+    let mut out = Vec::new();
+    for f in factors {
+        if let Some(n) = a.as_num(f) {
+            coeff = coeff.times(n);
+            continue;
+        }
+        match a.node(f) {
+            Node::Pow(b, e) if a.as_num(*e).is_some() => out.push((*b, *e)),
+            _ => out.push((f, one)),
+        }
+    }
+    (coeff, out)
+}
+
+fn factor_one(a: &mut Arena, terms: &[ExprId]) -> ExprId {
+    let sum = a.add(terms);
+    let Node::Add(ts) = a.node(sum).clone() else {
+        return sum;
+    };
+    let parts: Vec<(Num, Vec<(ExprId, ExprId)>)> = ts.iter().map(|&t| split(a, t)).collect();
+    // The coefficient: gcd of the numerators over the lcm of the denominators.
+    let mut g: Option<(i64, i64)> = None;
+    for (c, _) in &parts {
+        let Num::Rat(r) = c else {
+            g = None;
+            break;
+        };
+        g = Some(match g {
+            None => (r.numer().abs(), r.denom()),
+            Some((n, d)) => {
+                let l = d / gcd(d, r.denom()) * r.denom();
+                (gcd(n, r.numer()), l)
+            }
+        });
+        if g.is_some_and(|(_, d)| d > 1 << 40) {
+            g = None;
+            break;
+        }
+    }
+    let coeff = g
+        .and_then(|(n, d)| Rational::new(n as i128, d as i128))
+        .filter(|r| !r.is_one() && !r.is_zero());
+    // Bases in every term with a numeric exponent of one sign: the smallest.
+    let mut common: Vec<(ExprId, Num)> = Vec::new();
+    if let Some((_, first)) = parts.first() {
+        for &(b, e) in first {
+            let Some(e0) = a.as_num(e) else { continue };
+            let mut m = e0;
+            let mut everywhere = true;
+            for (_, fs) in &parts[1..] {
+                match fs
+                    .iter()
+                    .find(|(bb, _)| *bb == b)
+                    .and_then(|(_, ee)| a.as_num(*ee))
+                {
+                    Some(x) if x.is_negative() == e0.is_negative() => {
+                        let closer = if e0.is_negative() {
+                            x.to_f64() > m.to_f64()
+                        } else {
+                            x.to_f64() < m.to_f64()
+                        };
+                        if closer {
+                            m = x;
+                        }
+                    }
+                    _ => {
+                        everywhere = false;
+                        break;
+                    }
+                }
+            }
+            if everywhere {
+                common.push((b, m));
+            }
+        }
+    }
+    if coeff.is_none() && common.is_empty() {
+        return partial(a, ts.to_vec(), 0);
+    }
+    let mut outer: Vec<ExprId> = Vec::new();
+    if let Some(c) = coeff {
+        outer.push(a.rational(c));
+    }
+    for &(b, e) in &common {
+        let en = a.num(e);
+        outer.push(a.pow(b, en));
+    }
+    let divisor = a.mul(&outer);
+    let inv = a.recip(divisor);
+    let reduced: Vec<ExprId> = ts.iter().map(|&t| a.mul2(t, inv)).collect();
+    let inner = partial(a, reduced, 0);
+    a.mul2(divisor, inner)
+}
+
+/// Greedy factoring of a factor shared by some of the terms:
+/// F·x + F·y + z → F·(x + y) + z, the most frequent factor first.
+fn partial(a: &mut Arena, terms: Vec<ExprId>, depth: u32) -> ExprId {
+    if depth > 6 || terms.len() < 3 {
+        return a.add(&terms);
+    }
+    let mut count: HashMap<ExprId, usize> = HashMap::new();
+    for &t in &terms {
+        let (_, fs) = split(a, t);
+        for (b, e) in fs {
+            if a.as_num(e).is_some_and(|n| !n.is_negative()) {
+                *count.entry(b).or_default() += 1;
+            }
+        }
+    }
+    let best = count
+        .iter()
+        .filter(|(_, c)| **c >= 2 && **c < terms.len())
+        .max_by(|x, y| x.1.cmp(y.1).then(y.0.cmp(x.0)))
+        .map(|(b, _)| *b);
+    let Some(b) = best else { return a.add(&terms) };
+    let inv = a.recip(b);
+    let (with, without): (Vec<ExprId>, Vec<ExprId>) = terms.into_iter().partition(|&t| {
+        split(a, t)
+            .1
+            .iter()
+            .any(|(x, e)| *x == b && !a.as_num(*e).is_some_and(|n| n.is_negative()))
+    });
+    let reduced: Vec<ExprId> = with.iter().map(|&t| a.mul2(t, inv)).collect();
+    let inner = partial(a, reduced, depth + 1);
+    let grouped = a.mul2(b, inner);
+    let rest = partial(a, without, depth + 1);
+    a.add2(grouped, rest)
+}
