@@ -28,5 +28,19 @@ fn chain(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, seed, chain);
+/// Everything `sinew emit` does for the seed: parse, derive, optimize, and
+/// render the Rust, the C header and source, and the manifest.
+fn emit(c: &mut Criterion) {
+    c.bench_function("emit/sphere_muscle (all files)", |b| {
+        b.iter(|| {
+            let m =
+                sinew_codegen::lang::parse_model(std::hint::black_box(SEED), "sphere_muscle.rs")
+                    .unwrap();
+            let p = sinew_codegen::optimize::Program::build(&m);
+            sinew_codegen::builder::render(&p, true, true, true)
+        })
+    });
+}
+
+criterion_group!(benches, seed, chain, emit);
 criterion_main!(benches);

@@ -1,0 +1,70 @@
+//! The generated Rust on a ring of 1024 varied states, prepare hoisted (as a
+//! simulation uses it) and prepare on every evaluation. The C side and the
+//! peers (SymPy, CasADi) are measured by tests/peers/rhs_bench.py.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use sinew_examples::sphere_muscle::SphereMuscle;
+
+fn ring() -> Vec<[f64; 4]> {
+    // A small deterministic generator; θ away from the poles.
+    let mut s: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut u = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..1024)
+        .map(|_| {
+            [
+                0.3 + 2.5 * u(),
+                -3.0 + 6.0 * u(),
+                -2.0 + 4.0 * u(),
+                -2.0 + 4.0 * u(),
+            ]
+        })
+        .collect()
+}
+
+fn rhs(c: &mut Criterion) {
+    let xs = ring();
+    let p = SphereMuscle::DEFAULTS;
+    let consts = SphereMuscle::prepare(&p);
+    c.bench_function("sphere_muscle/rhs (1024 states, prepare hoisted)", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for x in &xs {
+                let xd = SphereMuscle::rhs(0.0, std::hint::black_box(x), &consts).unwrap();
+                acc += xd[2] + xd[3];
+            }
+            acc
+        })
+    });
+    c.bench_function("sphere_muscle/prepare+rhs (1024 states)", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for x in &xs {
+                let consts = SphereMuscle::prepare(std::hint::black_box(&p));
+                let xd = SphereMuscle::rhs(0.0, std::hint::black_box(x), &consts).unwrap();
+                acc += xd[2] + xd[3];
+            }
+            acc
+        })
+    });
+    c.bench_function("sphere_muscle/mass_matrix+forcing (1024 states)", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for x in &xs {
+                let q = [x[0], x[1]];
+                let qd = [x[2], x[3]];
+                let m = SphereMuscle::mass_matrix(std::hint::black_box(&q), &consts).unwrap();
+                let f = SphereMuscle::forcing(&q, &qd, &consts).unwrap();
+                acc += m[3] + f[1];
+            }
+            acc
+        })
+    });
+}
+
+criterion_group!(benches, rhs);
+criterion_main!(benches);
