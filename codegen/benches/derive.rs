@@ -42,5 +42,20 @@ fn emit(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, seed, chain, emit);
+/// What `#[sinew::model]` adds to a crate's build for the seed: the whole
+/// expansion, from the function's tokens to the generated tokens.
+fn expand(c: &mut Criterion) {
+    let item: proc_macro2::TokenStream = SEED.parse().unwrap();
+    c.bench_function("expand/sphere_muscle (attribute)", |b| {
+        b.iter(|| {
+            sinew_codegen::attribute::expand(
+                proc_macro2::TokenStream::new(),
+                std::hint::black_box(item.clone()),
+            )
+            .unwrap()
+        })
+    });
+}
+
+criterion_group!(benches, seed, chain, emit, expand);
 criterion_main!(benches);

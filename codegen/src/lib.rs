@@ -23,6 +23,7 @@
 //! # Ok::<(), sinew_codegen::Diagnostic>(())
 //! ```
 
+pub mod attribute;
 pub mod builder;
 pub mod emit;
 pub mod error;

@@ -42,6 +42,34 @@
 
 use std::fmt;
 
+/// `#[sinew::model]`: write a model where it is used.
+///
+/// ```
+/// #[sinew::model]
+/// fn pendulum() {
+///     let q = coordinate(0.5, 0.0);
+///     let l = parameter(1.0);
+///     let m = parameter(2.0);
+///     let g = parameter(9.81);
+///     let N = ReferenceFrame::inertial();
+///     let A = N.orient_axis(N.z, q);
+///     let O = Point::fixed();
+///     let P = O.locate(l * A.x);
+///     particle(P, m);
+///     gravity(-g * N.y);
+///     let height = P.pos_from(O).dot(N.y);
+///     output(height);
+/// }
+///
+/// let c = Pendulum::prepare(&Pendulum::DEFAULTS);
+/// let xdot = Pendulum::rhs(0.0, &[0.0, 0.0], &c).unwrap();
+/// // q̈ = −(g/l) cos q at q = 0
+/// assert!((xdot[1] + 9.81).abs() < 1e-12);
+/// assert_eq!(Pendulum::PARAMETERS, ["l", "m", "g"]);
+/// ```
+#[cfg(feature = "macros")]
+pub use sinew_macros::model;
+
 /// Why a model function could not produce a finite result. The codes are
 /// the generated C functions' return values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

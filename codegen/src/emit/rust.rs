@@ -15,6 +15,12 @@ use crate::optimize::{
 /// The model's code as tokens.
 pub fn tokens(p: &Program) -> TokenStream {
     let ty = format_ident!("{}", type_name(&p.model_name));
+    tokens_for(p, &ty, &quote!(pub))
+}
+
+/// The model's code for a type of the caller's choosing (the attribute
+/// macro keeps the name and visibility the user wrote).
+pub fn tokens_for(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
     let name = &p.model_name;
     let u = Literal::usize_unsuffixed;
     let (nq, nx, np, nc, ny) = (u(p.nq), u(2 * p.nq), u(p.np), u(p.nc), u(p.ny));
@@ -36,7 +42,7 @@ pub fn tokens(p: &Program) -> TokenStream {
     quote! {
         #[doc = #doc]
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-        pub struct #ty;
+        #vis struct #ty;
 
         #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::unreadable_literal, clippy::too_many_lines)]
         impl #ty {

@@ -1,0 +1,4 @@
+#[sinew::model]
+struct NotAModel;
+
+fn main() {}

@@ -1,0 +1,10 @@
+#[sinew::model]
+fn m() {
+    let q = coordinate(0.0, 0.0);
+    let N = ReferenceFrame::inertial();
+    let O = Point::fixed();
+    let P = O.locate(q * N.x);
+    particle(P);
+}
+
+fn main() {}
