@@ -241,3 +241,26 @@ fn diagnostics_show_the_line_and_a_marker() {
         "{full}"
     );
 }
+
+#[test]
+fn every_independent_mistake_is_reported_once() {
+    let src = format!(
+        "{HEAD}    let x = qq + 1;\n    let y = sinn(q);\n    potential_energy(x * y);\n    let z = N.x + 1;\n}}\n"
+    );
+    let d = parse_model(&src, "m.rs").unwrap_err();
+    assert!(
+        d.headline()
+            .starts_with("m.rs:6:13: error: unknown name `qq`"),
+        "{}",
+        d.headline()
+    );
+    let rest: Vec<String> = d.related.iter().map(|r| r.headline()).collect();
+    // `potential_energy(x * y)` uses the two failed bindings: no new error.
+    assert_eq!(rest.len(), 2, "{rest:?}");
+    assert!(
+        rest[0].starts_with("m.rs:7:13: error: unknown function `sinn`"),
+        "{rest:?}"
+    );
+    assert!(rest[1].starts_with("m.rs:9:17: error: "), "{rest:?}");
+    assert!(d.to_string().contains("unknown function `sinn`"));
+}

@@ -31,7 +31,13 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> syn::Result<TokenStream> 
                 )
             })?;
             let model = crate::lang::model_from_fn(&func, &format!("fn {}", func.sig.ident), None)
-                .map_err(|d| syn::Error::new(d.span, d.message))?;
+                .map_err(|d| {
+                    let mut e = syn::Error::new(d.span, d.message);
+                    for r in d.related {
+                        e.combine(syn::Error::new(r.span, r.message));
+                    }
+                    e
+                })?;
             let program = Program::build(&model);
             let ty = format_ident!(
                 "{}",

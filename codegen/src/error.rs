@@ -9,16 +9,18 @@ use proc_macro2::Span;
 pub struct Diagnostic {
     pub file: String,
     /// 1-based line.
-    pub line: usize,
+    pub line: u32,
     /// 1-based column (in characters).
-    pub column: usize,
+    pub column: u32,
     pub message: String,
     /// The source line, for the snippet under the message.
     pub source_line: Option<String>,
     /// Width of the offending token, for the `^^^` marker.
-    pub width: usize,
+    pub width: u32,
     /// The token's span, so the attribute macro can point at it.
     pub span: Span,
+    /// Further mistakes found in the same model, in source order.
+    pub related: Vec<Diagnostic>,
 }
 
 impl Diagnostic {
@@ -35,9 +37,12 @@ impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.headline())?;
         if let Some(src) = &self.source_line {
-            let pad = " ".repeat(self.column.saturating_sub(1));
-            let marks = "^".repeat(self.width.clamp(1, 80));
+            let pad = " ".repeat(self.column.saturating_sub(1) as usize);
+            let marks = "^".repeat(self.width.clamp(1, 80) as usize);
             write!(f, "\n    | {src}\n    | {pad}{marks}")?;
+        }
+        for r in &self.related {
+            write!(f, "\n{r}")?;
         }
         Ok(())
     }

@@ -64,6 +64,7 @@ pub fn parse_model(source: &str, file: &str) -> Result<Model, Diagnostic> {
             source_line: None,
             width: 1,
             span: proc_macro2::Span::call_site(),
+            related: Vec::new(),
         }),
     }
 }
@@ -82,11 +83,12 @@ pub fn parse_model_file(path: impl AsRef<std::path::Path>) -> Result<Model, Erro
 /// A diagnostic without its span, which cannot cross threads.
 struct SendDiagnostic {
     file: String,
-    line: usize,
-    column: usize,
+    line: u32,
+    column: u32,
     message: String,
     source_line: Option<String>,
-    width: usize,
+    width: u32,
+    related: Vec<SendDiagnostic>,
 }
 
 impl From<Diagnostic> for SendDiagnostic {
@@ -98,6 +100,7 @@ impl From<Diagnostic> for SendDiagnostic {
             message: d.message,
             source_line: d.source_line,
             width: d.width,
+            related: d.related.into_iter().map(SendDiagnostic::from).collect(),
         }
     }
 }
@@ -112,6 +115,11 @@ impl SendDiagnostic {
             source_line: self.source_line,
             width: self.width,
             span: proc_macro2::Span::call_site(),
+            related: self
+                .related
+                .into_iter()
+                .map(SendDiagnostic::into_diagnostic)
+                .collect(),
         }
     }
 }

@@ -1,13 +1,19 @@
 """Reference data for sinew, generated independently with SymPy.
 
-Produces three JSON files next to this script:
+Produces five JSON files next to this script:
 
     sphere_muscle.json     particle on a sphere, muscle wrapping over a spherical bone
     double_pendulum.json   two rigid links, gravity, linear spring muscle, dampers
     cylinder_muscle.json   particle on a cylinder, muscle wrapping over the cylinder
+    rigid_body_3d.json     rigid body on a fixed point, body-fixed XYZ angles,
+                           full inertia tensor, gravity, springs, force, damper
+    geodesic_end_vectors.json
+                           plain-number values of WrappingSphere /
+                           WrappingCylinder geodesic_length and
+                           geodesic_end_vectors (no coordinates)
 
-Each file holds 200 deterministic random points (random.Random(20261212 + i)
-for the i-th model, i = 0, 1, 2) with
+Each model file holds 200 deterministic random points (random.Random(20261212 + i)
+for the i-th model, i = 0, 1, 2, 3) with
 the mass matrix M and forcing f of sympy.physics.mechanics.LagrangesMethod
 (SymPy convention M*qdd = f), qdd = M^-1 f, kinetic energy T, potential
 energy V, and named scalar outputs (muscle lengths).  Equations are derived
@@ -33,6 +39,32 @@ Notes
   [-c*alpha', 0] is added to the forcing vector afterwards.
 * double_pendulum: the joint damper is the torque pair -b*q2'*N.z on B and
   +b*q2'*N.z on A; the muscle damper is the force -c*Ldot*(D-C)/L at D.
+* rigid_body_3d: B.orient_body_fixed(N, (q1, q2, q3), 'XYZ'), i.e. rotate
+  about N.x by q1, then about the intermediate y by q2, then about the next
+  z by q3 (checked: the DCM equals that of three chained orient_axis calls).
+  Loads: F*N.y at E = O + a*B.x and the torque -c*B.ang_vel_in(N) on B.
+* geodesic_end_vectors.json (random.Random(20261212 + 4)): {"sphere": [...],
+  "cylinder": [...]}, 20 records each, vectors as [x, y, z] in N, every
+  value computed exactly in SymPy and evaluated at 40 digits.
+  - sphere: WrappingSphere.point_on_surface needs Eq(|p|**2, r**2) to
+    evaluate to True, which fails for floats (rounding) and for numeric or
+    symbolic trig forms (Eq does not simplify them).  The points are
+    therefore exact rationals: a random unit vector (normalized Gaussian
+    triple) is mapped to stereographic coordinates, these floats are
+    converted exactly to Rationals and mapped back, giving an exactly unit
+    rational vector; r is the exact Rational of the drawn float.  "p1",
+    "p2" are the (rounded) exact points.  Pairs with u1.u2 <= -0.9 are
+    redrawn.
+  - cylinder: WrappingCylinder(r, O, N.z) with P_i = (r*cos(a_i),
+    r*sin(a_i), z_i), where r, a_i, z_i are the exact Rationals of the
+    drawn floats (recorded).  Symbols substituted afterwards do NOT work:
+    the symbolic branch of sympy's _directional_atan turns
+    sin(a2-a1)/cos(a2-a1) into -tan(a1 - a2) and returns the angle
+    a2 - a1 + 2*pi instead of a2 - a1.  With exact numbers the atan2
+    branch is used, giving the positive-direction angle in [0, 2*pi).
+  - end-vector convention (both surfaces): v1 is the unit tangent at P1
+    pointing along the geodesic towards P2, v2 the unit tangent at P2
+    pointing along the geodesic back towards P1.
 """
 
 import json
@@ -50,6 +82,7 @@ from sympy.physics.mechanics import (
     ReferenceFrame,
     RigidBody,
     WrappingCylinder,
+    WrappingSphere,
     dynamicsymbols,
     inertia,
 )
@@ -226,6 +259,53 @@ def cylinder_muscle():
     )
 
 
+def rigid_body_3d():
+    q1, q2, q3 = coords = dynamicsymbols("q1 q2 q3")
+    names = ["m", "Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Izx", "a", "b", "g",
+             "kt", "F", "c"]
+    defaults = [2.0, 0.3, 0.4, 0.5, 0.05, -0.03, 0.02, 0.4, 0.1, 9.81,
+                3.0, 1.5, 0.2]
+    m, Ixx, Iyy, Izz, Ixy, Iyz, Izx, a, b, g, kt, F, c = syms = sp.symbols(names)
+
+    N = ReferenceFrame("N")
+    B = ReferenceFrame("B")
+    # Rotate about N.x by q1, then the new y by q2, then the new z by q3.
+    B.orient_body_fixed(N, (q1, q2, q3), "XYZ")
+
+    O = Point("O")
+    O.set_vel(N, 0)
+    G = O.locatenew("G", a * B.x + b * B.z)
+    E = O.locatenew("E", a * B.x)
+    for pt in (G, E):
+        pt.set_vel(N, pt.pos_from(O).dt(N))
+
+    I_G = inertia(B, Ixx, Iyy, Izz, ixy=Ixy, iyz=Iyz, izx=Izx)
+    body = RigidBody("body", G, B, m, (I_G, G))
+
+    h = G.pos_from(O).dot(N.z)
+    V = m * g * h + kt * half * (q1 ** 2 + q2 ** 2 + q3 ** 2)
+    T = body.kinetic_energy(N)
+    lag = T - V
+
+    forcelist = [
+        (E, F * N.y),
+        (B, -c * B.ang_vel_in(N)),
+    ]
+    M, f, secs = derive(lag, list(coords), forcelist=forcelist, frame=N)
+
+    def valid(v):
+        return True
+
+    return dict(
+        model="rigid_body_3d", coords=list(coords),
+        coord_names=["q1", "q2", "q3"],
+        params=syms, param_names=names, defaults=defaults,
+        M=M, f=f, T=T, V=V, outputs={"h": h},
+        q_ranges=[(-1.2, 1.2)] * 3, qd_ranges=[(-2.0, 2.0)] * 3,
+        valid=valid, seconds=secs,
+    )
+
+
 # --------------------------------------------------------------------------
 # Numerical evaluation
 # --------------------------------------------------------------------------
@@ -312,9 +392,120 @@ def generate(model, rng):
     return points, out_names, redraws
 
 
+# --------------------------------------------------------------------------
+# Wrapping-geometry reference values (plain numbers, no coordinates)
+# --------------------------------------------------------------------------
+
+N_GEODESIC = 20
+
+
+def vec_num(vec, frame):
+    """Exact sympy vector -> list of floats (evaluated at DPS digits)."""
+    return [float(sp.N(vec.dot(ax), DPS)) for ax in (frame.x, frame.y, frame.z)]
+
+
+def num(expr):
+    return float(sp.N(expr, DPS))
+
+
+def exact_unit_vector(u):
+    """Exact rational unit vector close to the float unit vector u.
+
+    Stereographic projection from the pole farther away from u; the
+    projected floats are converted exactly to Rationals and mapped back.
+    """
+    x, y, z = u
+    sgn = 1 if z <= 0 else -1          # project from (0, 0, sgn)
+    s = sp.Rational(x / (1 - sgn * z))
+    w = sp.Rational(y / (1 - sgn * z))
+    d = 1 + s ** 2 + w ** 2
+    return [2 * s / d, 2 * w / d, sgn * (s ** 2 + w ** 2 - 1) / d]
+
+
+def geodesic_sphere_records(rng):
+    N = ReferenceFrame("N")
+    O = Point("O")
+    records = []
+    while len(records) < N_GEODESIC:
+        r = sp.Rational(rng.uniform(0.5, 2.0))
+        us = []
+        for _ in range(2):
+            g3 = [rng.gauss(0.0, 1.0) for _ in range(3)]
+            nrm = sum(c * c for c in g3) ** 0.5
+            us.append(exact_unit_vector([c / nrm for c in g3]))
+        u1, u2 = us
+        assert sum(c * c for c in u1) == 1 and sum(c * c for c in u2) == 1
+        if sum(c1 * c2 for c1, c2 in zip(u1, u2)) <= sp.Rational(-9, 10):
+            continue
+        sphere = WrappingSphere(r, O)
+        P1 = O.locatenew("P1", r * (u1[0] * N.x + u1[1] * N.y + u1[2] * N.z))
+        P2 = O.locatenew("P2", r * (u2[0] * N.x + u2[1] * N.y + u2[2] * N.z))
+        assert sphere.point_on_surface(P1) and sphere.point_on_surface(P2)
+        length = sphere.geodesic_length(P1, P2)
+        v1, v2 = sphere.geodesic_end_vectors(P1, P2)
+        records.append({
+            "r": num(r),
+            "p1": vec_num(P1.pos_from(O), N),
+            "p2": vec_num(P2.pos_from(O), N),
+            "length": num(length),
+            "v1": vec_num(v1, N),
+            "v2": vec_num(v2, N),
+        })
+    return records
+
+
+def geodesic_cylinder_records(rng):
+    N = ReferenceFrame("N")
+    O = Point("O")
+    records = []
+    while len(records) < N_GEODESIC:
+        r = rng.uniform(0.5, 2.0)
+        a1 = rng.uniform(0.0, 1.0)
+        a2 = rng.uniform(a1 + 0.2, a1 + 2.5)
+        z1 = rng.uniform(-1.0, 1.0)
+        z2 = rng.uniform(-1.0, 1.0)
+        R, A1, A2, Z1, Z2 = (sp.Rational(x) for x in (r, a1, a2, z1, z2))
+        cyl = WrappingCylinder(R, O, N.z)
+        P1 = O.locatenew("P1", R * sp.cos(A1) * N.x + R * sp.sin(A1) * N.y + Z1 * N.z)
+        P2 = O.locatenew("P2", R * sp.cos(A2) * N.x + R * sp.sin(A2) * N.y + Z2 * N.z)
+        length = cyl.geodesic_length(P1, P2)
+        v1, v2 = cyl.geodesic_end_vectors(P1, P2)
+        # Independent check: positive-direction angle a2 - a1 in (0, 2*pi).
+        expect = sp.sqrt((R * (A2 - A1)) ** 2 + (Z2 - Z1) ** 2)
+        assert abs(sp.N(length - expect, DPS)) < 1e-30, (length, expect)
+        records.append({
+            "r": r,
+            "a1": a1,
+            "a2": a2,
+            "z1": z1,
+            "z2": z2,
+            "p1": vec_num(P1.pos_from(O), N),
+            "p2": vec_num(P2.pos_from(O), N),
+            "length": num(length),
+            "v1": vec_num(v1, N),
+            "v2": vec_num(v2, N),
+        })
+    return records
+
+
+def write_geodesic_file(seed):
+    rng = random.Random(seed)
+    data = {
+        "sphere": geodesic_sphere_records(rng),
+        "cylinder": geodesic_cylinder_records(rng),
+    }
+    path = os.path.join(OUT_DIR, "geodesic_end_vectors.json")
+    with open(path, "w") as fh:
+        json.dump(data, fh, indent=1)
+        fh.write("\n")
+    print(f"  wrote {path} ({len(data['sphere'])} sphere, "
+          f"{len(data['cylinder'])} cylinder records)")
+
+
 def main():
     mpmath.mp.dps = DPS
-    for index, builder in enumerate((sphere_muscle, double_pendulum, cylinder_muscle)):
+    builders = (sphere_muscle, double_pendulum, cylinder_muscle, rigid_body_3d)
+    for index, builder in enumerate(builders):
         # One independent, fixed stream per model so each file is reproducible
         # on its own.
         seed = SEED + index
@@ -338,6 +529,7 @@ def main():
             json.dump(data, fh, indent=1)
             fh.write("\n")
         print(f"  wrote {path} ({len(points)} points, {redraws} redraws)")
+    write_geodesic_file(SEED + len(builders))
 
 
 if __name__ == "__main__":

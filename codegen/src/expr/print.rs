@@ -327,6 +327,9 @@ impl Printer<'_> {
         // then parenthesized sums; alphabetical within each class.
         let class = |p: &Printed| -> u8 {
             let t = p.0.as_str();
+            if t.starts_with(|c: char| c.is_ascii_digit()) {
+                return 0;
+            }
             let head: String = t
                 .chars()
                 .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '\\')

@@ -164,6 +164,13 @@ impl Interp<'_> {
         };
         let name = path_str(&p.path);
         let span = p.span();
+        match self.binding(&name) {
+            Some(Value::Poisoned) => return Err(self.err(span, super::interp::POISONED.into())),
+            Some(v) => {
+                return Err(self.err(span, format!("`{name}` is {}, not a function", v.kind())));
+            }
+            None => {}
+        }
         let args = self.args(c.args.iter())?;
         let v = self.call_named(&name, span, &args)?;
         self.done(v, c.span())

@@ -68,10 +68,39 @@ pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> 
     if let Some(arg) = func.sig.inputs.first() {
         return Err(it.err(arg.span(), "a model function takes no arguments".into()));
     }
+    // Statement by statement, so that every independent mistake is reported;
+    // the names a failed `let` would bind are poisoned, not unknown.
+    let mut errors: Vec<Diagnostic> = Vec::new();
     for stmt in &func.block.stmts {
-        it.stmt(stmt)?;
+        if let Err(d) = it.stmt(stmt) {
+            if d.message != POISONED {
+                errors.push(d);
+            }
+            if let syn::Stmt::Local(local) = stmt {
+                for name in pattern_names(&local.pat) {
+                    it.bind(&name, Value::Poisoned);
+                }
+            }
+        }
+    }
+    if !errors.is_empty() {
+        let mut first = errors.remove(0);
+        first.related = errors;
+        return Err(first);
     }
     it.finish(func, file)
+}
+
+/// The message of an error that was already reported where it arose.
+pub(super) const POISONED: &str = "\u{0}poisoned";
+
+fn pattern_names(p: &syn::Pat) -> Vec<String> {
+    match p {
+        syn::Pat::Ident(pi) => vec![pi.ident.to_string()],
+        syn::Pat::Tuple(t) => t.elems.iter().flat_map(pattern_names).collect(),
+        syn::Pat::Type(t) => pattern_names(&t.pat),
+        _ => Vec::new(),
+    }
 }
 
 impl Interp<'_> {
@@ -217,6 +246,10 @@ impl Interp<'_> {
         }
         self.declared.insert(name.to_string(), (kind, span));
         Ok(())
+    }
+
+    pub(super) fn binding(&self, name: &str) -> Option<&Value> {
+        self.bindings.get(name)
     }
 
     fn bind(&mut self, name: &str, v: Value) {
@@ -416,6 +449,9 @@ impl Interp<'_> {
     fn path_value(&mut self, p: &syn::ExprPath) -> R<Value> {
         let name = path_str(&p.path);
         if let Some(v) = self.bindings.get(&name) {
+            if matches!(v, Value::Poisoned) {
+                return Err(self.err(p.span(), POISONED.into()));
+            }
             return Ok(v.clone());
         }
         match name.as_str() {

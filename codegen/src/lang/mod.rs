@@ -37,12 +37,13 @@ pub fn parse_model(source: &str, file: &str) -> Result<Model, Diagnostic> {
     let mk = |span: Span, message: String| make_diagnostic(source, file, span, message);
     check_nesting(source).map_err(|(line, col)| Diagnostic {
         file: file.to_string(),
-        line,
-        column: col,
+        line: line as u32,
+        column: col as u32,
         message: format!("brackets nested more than {MAX_NESTING} deep"),
         source_line: source.lines().nth(line - 1).map(str::to_string),
         width: 1,
         span: Span::call_site(),
+        related: Vec::new(),
     })?;
     let parsed = syn::parse_file(source).map_err(|e| mk(e.span(), format!("syntax error: {e}")))?;
     let mut fns = parsed.items.iter().filter_map(|i| match i {
@@ -101,16 +102,17 @@ fn make_diagnostic(source: &str, file: &str, span: Span, message: String) -> Dia
     };
     Diagnostic {
         file: file.to_string(),
-        line,
-        column,
+        line: line as u32,
+        column: column as u32,
         message,
         source_line: source
             .lines()
             .nth(line - 1)
             .map(str::to_string)
             .filter(|_| start.line > 0),
-        width,
+        width: width as u32,
         span,
+        related: Vec::new(),
     }
 }
 

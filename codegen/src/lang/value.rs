@@ -25,6 +25,9 @@ pub enum Value {
     Str(String),
     Tuple(Vec<Value>),
     Unit,
+    /// The value of a `let` whose right-hand side had an error: using it
+    /// fails silently, so one mistake is reported once.
+    Poisoned,
 }
 
 impl Value {
@@ -45,6 +48,7 @@ impl Value {
             Value::Str(_) => "a string",
             Value::Tuple(_) => "a tuple",
             Value::Unit => "nothing (a statement)",
+            Value::Poisoned => "an erroneous value",
         }
     }
 }
