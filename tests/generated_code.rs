@@ -3,7 +3,7 @@
 
 use sinew_examples::{
     c, cylinder_muscle::CylinderMuscle, double_pendulum::DoublePendulum,
-    sphere_muscle::SphereMuscle,
+    rigid_body_3d::RigidBody3d, sphere_muscle::SphereMuscle,
 };
 
 fn fixture(name: &str) -> serde_json::Value {
@@ -187,6 +187,24 @@ fn cylinder_generated_rust_and_c_match_sympy_and_each_other() {
         cylinder_muscle_rhs,
         cylinder_muscle_energy,
         cylinder_muscle_outputs
+    );
+}
+
+#[test]
+fn rigid_body_3d_generated_rust_and_c_match_sympy_and_each_other() {
+    check_model!(
+        "rigid_body_3d",
+        RigidBody3d,
+        3,
+        13,
+        RigidBody3d::NC,
+        1,
+        rigid_body_3d_prepare,
+        rigid_body_3d_mass_matrix,
+        rigid_body_3d_forcing,
+        rigid_body_3d_rhs,
+        rigid_body_3d_energy,
+        rigid_body_3d_outputs
     );
 }
 

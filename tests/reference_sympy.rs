@@ -119,3 +119,68 @@ fn seed_mass_matrix_is_a_particle_on_a_sphere() {
     assert!(close(e.mass_matrix[3], 0.7f64.sin().powi(2), 1e-14));
     assert_eq!(e.mass_matrix[1], 0.0);
 }
+
+#[test]
+fn rigid_body_3d_matches_sympy() {
+    // Body-fixed XYZ angles, a full inertia tensor, a force and a damper.
+    check("rigid_body_3d");
+}
+
+/// A model whose outputs are a geodesic's length and end vectors between two
+/// fixed points, written with literal numbers.
+fn geodesic_model(surface: &str, p1: &[f64], p2: &[f64]) -> sinew_codegen::Model {
+    let v = |p: &[f64]| format!("{:?} * N.x + {:?} * N.y + {:?} * N.z", p[0], p[1], p[2]);
+    let src = format!(
+        "fn geodesic() {{
+            let q = coordinate(0.0, 0.0);
+            kinetic_energy(q.dt().powi(2));
+            let N = ReferenceFrame::inertial();
+            let O = Point::fixed();
+            let s = {surface};
+            let P1 = O.locate({});
+            let P2 = O.locate({});
+            let length = s.geodesic_length(P1, P2);
+            let (v1, v2) = s.geodesic_end_vectors(P1, P2);
+            output(length);
+            output(\"v1x\", v1.dot(N.x)); output(\"v1y\", v1.dot(N.y)); output(\"v1z\", v1.dot(N.z));
+            output(\"v2x\", v2.dot(N.x)); output(\"v2y\", v2.dot(N.y)); output(\"v2z\", v2.dot(N.z));
+        }}",
+        v(p1),
+        v(p2)
+    );
+    sinew_codegen::parse_model(&src, "geodesic.rs").unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn geodesic_lengths_and_end_vectors_match_sympy() {
+    let fx = fixture("geodesic_end_vectors");
+    let nums = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    for (kind, ctor) in [
+        ("sphere", "WrappingSphere::new({r}, O)"),
+        ("cylinder", "WrappingCylinder::new({r}, O, N.z)"),
+    ] {
+        for (k, rec) in fx[kind].as_array().unwrap().iter().enumerate() {
+            let r = rec["r"].as_f64().unwrap();
+            let surface = ctor.replace("{r}", &format!("{r:?}"));
+            let m = geodesic_model(&surface, &nums(&rec["p1"]), &nums(&rec["p2"]));
+            let e = m.evaluate(&[], &[0.0], &[0.0]).unwrap();
+            let want: Vec<f64> = std::iter::once(rec["length"].as_f64().unwrap())
+                .chain(nums(&rec["v1"]))
+                .chain(nums(&rec["v2"]))
+                .collect();
+            for (i, (a, b)) in e.outputs.iter().zip(&want).enumerate() {
+                // The inputs are the fixture's points rounded to f64: 1e-12.
+                assert!(
+                    close(*a, *b, 1e-12),
+                    "{kind} {k} output {i}: {a} vs SymPy {b}"
+                );
+            }
+        }
+    }
+}

@@ -53,6 +53,15 @@ pub mod c {
         double_pendulum_abi_version
     );
     c_model!(
+        rigid_body_3d_prepare,
+        rigid_body_3d_mass_matrix,
+        rigid_body_3d_forcing,
+        rigid_body_3d_rhs,
+        rigid_body_3d_energy,
+        rigid_body_3d_outputs,
+        rigid_body_3d_abi_version
+    );
+    c_model!(
         cylinder_muscle_prepare,
         cylinder_muscle_mass_matrix,
         cylinder_muscle_forcing,
@@ -61,6 +70,11 @@ pub mod c {
         cylinder_muscle_outputs,
         cylinder_muscle_abi_version
     );
+}
+
+/// A rigid body on a pivot: body-fixed angles, full inertia, loads.
+pub mod rigid_body_3d {
+    include!(concat!(env!("OUT_DIR"), "/rigid_body_3d.rs"));
 }
 
 /// A mass on a spring, with no parameters and no outputs.
