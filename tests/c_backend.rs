@@ -110,7 +110,12 @@ fn check(name: &str, src: &str) {
 
 #[test]
 fn example_models_compile_as_strict_c99_and_cpp17() {
-    for name in ["sphere_muscle", "double_pendulum", "cylinder_muscle"] {
+    for name in [
+        "sphere_muscle",
+        "double_pendulum",
+        "cylinder_muscle",
+        "rigid_body_3d",
+    ] {
         check(
             name,
             &std::fs::read_to_string(support::model_path(name)).unwrap(),

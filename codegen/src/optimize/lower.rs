@@ -194,7 +194,16 @@ impl<'a> Lowerer<'a> {
     fn store_all(mut self, roots: &[ExprId], kind: Kind, check_finite: bool) -> Function {
         self.schedule(roots, false);
         for (slot, &r) in roots.iter().enumerate() {
-            let value = self.operand(r);
+            let mut value = self.operand(r);
+            // A lone root that got a temporary (for depth), defined by the
+            // last statement: store its value rather than `let t = …; t`.
+            if let (Expr::Var(v), Some(Stmt::Let { var, .. })) = (&value, self.stmts.last())
+                && v == var
+                && roots.len() == 1
+                && let Some(Stmt::Let { value: inner, .. }) = self.stmts.pop()
+            {
+                value = inner;
+            }
             self.stmts.push(Stmt::Store {
                 slot: slot as u32,
                 value,
