@@ -40,6 +40,8 @@
 //! assert_eq!(xd, [0.0, -4.0]);
 //! ```
 
+pub mod integrate;
+
 use std::fmt;
 
 /// `#[sinew::model]`: write a model where it is used.

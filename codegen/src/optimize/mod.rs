@@ -16,6 +16,7 @@ mod count;
 mod factor;
 mod lower;
 mod solve;
+pub mod tape;
 
 pub use count::OpCounts;
 

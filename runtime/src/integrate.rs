@@ -1,0 +1,602 @@
+//! Integrators for ẋ = f(t, x): fixed-step RK4, and adaptive Dormand–Prince
+//! 5(4) with Hairer's PI step-size control and dense output.
+//!
+//! Work arrays are allocated once per run, never per step. The right-hand
+//! side is any `FnMut(t, x, ẋ) -> Result<(), Error>`, so generated models,
+//! the CLI's tape and hand-written systems all plug in. An implicit solver
+//! for stiff muscle dynamics would be a third function of the same shape.
+
+use std::fmt;
+
+use crate::Error;
+
+/// Tolerances and limits of an adaptive run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    pub rtol: f64,
+    pub atol: f64,
+    /// Initial step; estimated from the problem when `None`.
+    pub first_step: Option<f64>,
+    pub max_step: f64,
+    pub max_steps: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            rtol: 1e-10,
+            atol: 1e-10,
+            first_step: None,
+            max_step: f64::INFINITY,
+            max_steps: 1_000_000,
+        }
+    }
+}
+
+/// Counters of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    pub accepted: usize,
+    pub rejected: usize,
+    pub rhs_evaluations: usize,
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub enum IntegrateError {
+    /// The right-hand side failed (a singular mass matrix, a non-finite value).
+    Rhs {
+        t: f64,
+        state: Vec<f64>,
+        error: Error,
+    },
+    /// The step size fell below what the time's precision can resolve.
+    StepSizeUnderflow { t: f64, h: f64 },
+    /// `max_steps` steps were not enough.
+    TooManySteps { t: f64, steps: usize },
+    /// Invalid input: a non-finite or inconsistent argument.
+    InvalidInput(&'static str),
+}
+
+impl fmt::Display for IntegrateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            IntegrateError::Rhs { t, state, error } => {
+                write!(f, "{error} at t = {t} (state {state:?})")
+            }
+            IntegrateError::StepSizeUnderflow { t, h } => {
+                write!(f, "step size underflow at t = {t} (h = {h:e})")
+            }
+            IntegrateError::TooManySteps { t, steps } => {
+                write!(f, "too many steps ({steps}) before t = {t}")
+            }
+            IntegrateError::InvalidInput(what) => write!(f, "invalid input: {what}"),
+        }
+    }
+}
+
+impl std::error::Error for IntegrateError {}
+
+fn call<F>(
+    f: &mut F,
+    t: f64,
+    x: &[f64],
+    out: &mut [f64],
+    stats: &mut Stats,
+) -> Result<(), IntegrateError>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), Error>,
+{
+    stats.rhs_evaluations += 1;
+    f(t, x, out).map_err(|error| IntegrateError::Rhs {
+        t,
+        state: x.to_vec(),
+        error,
+    })
+}
+
+/// Classic fourth-order Runge–Kutta with fixed step `h` from `t0` to `t_end`
+/// (the last step shortened to land on `t_end`). `observe(t, x)` sees the
+/// initial state and every step.
+pub fn rk4<F, O>(
+    mut f: F,
+    t0: f64,
+    x0: &[f64],
+    t_end: f64,
+    h: f64,
+    mut observe: O,
+) -> Result<Stats, IntegrateError>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), Error>,
+    O: FnMut(f64, &[f64]),
+{
+    if !(h > 0.0) || !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
+        return Err(IntegrateError::InvalidInput(
+            "rk4 needs h > 0 and t0 ≤ t_end",
+        ));
+    }
+    let n = x0.len();
+    let mut x = x0.to_vec();
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
+    let mut stats = Stats::default();
+    let mut t = t0;
+    observe(t, &x);
+    let steps = ((t_end - t0) / h).ceil() as usize;
+    for i in 0..steps {
+        let hh = if i + 1 == steps { t_end - t } else { h };
+        call(&mut f, t, &x, &mut k1, &mut stats)?;
+        for j in 0..n {
+            tmp[j] = x[j] + 0.5 * hh * k1[j];
+        }
+        call(&mut f, t + 0.5 * hh, &tmp, &mut k2, &mut stats)?;
+        for j in 0..n {
+            tmp[j] = x[j] + 0.5 * hh * k2[j];
+        }
+        call(&mut f, t + 0.5 * hh, &tmp, &mut k3, &mut stats)?;
+        for j in 0..n {
+            tmp[j] = x[j] + hh * k3[j];
+        }
+        call(&mut f, t + hh, &tmp, &mut k4, &mut stats)?;
+        for j in 0..n {
+            x[j] += hh / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+        t = if i + 1 == steps {
+            t_end
+        } else {
+            t0 + (i + 1) as f64 * h
+        };
+        stats.accepted += 1;
+        observe(t, &x);
+    }
+    Ok(stats)
+}
+
+/// The Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*).
+pub mod dopri5_tableau {
+    pub const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+    pub const A: [[f64; 6]; 7] = [
+        [0.0; 6],
+        [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
+        [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
+    ];
+    /// The fifth-order weights (the last row of A: the method is FSAL).
+    pub const B: [f64; 7] = [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+        0.0,
+    ];
+    /// The fourth-order embedded weights.
+    pub const B_HAT: [f64; 7] = [
+        5179.0 / 57600.0,
+        0.0,
+        7571.0 / 16695.0,
+        393.0 / 640.0,
+        -92097.0 / 339200.0,
+        187.0 / 2100.0,
+        1.0 / 40.0,
+    ];
+    /// Dense output (Hairer's `dopri5` continuous extension).
+    pub const D: [f64; 7] = [
+        -12715105075.0 / 11282082432.0,
+        0.0,
+        87487479700.0 / 32700410799.0,
+        -10690763975.0 / 1880347072.0,
+        701980252875.0 / 199316789632.0,
+        -1453857185.0 / 822651844.0,
+        69997945.0 / 29380423.0,
+    ];
+}
+
+/// The state between two accepted steps, as Hairer's dense output: a
+/// polynomial in θ = (t − t₀)/h accurate to the method's order.
+#[derive(Clone, Debug)]
+pub struct DenseStep {
+    pub t0: f64,
+    pub h: f64,
+    r: [Vec<f64>; 5],
+}
+
+impl DenseStep {
+    pub fn t1(&self) -> f64 {
+        self.t0 + self.h
+    }
+
+    /// x(t) for t in [t0, t0 + h], written into `out`.
+    pub fn eval(&self, t: f64, out: &mut [f64]) {
+        let th = (t - self.t0) / self.h;
+        let th1 = 1.0 - th;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.r[0][i]
+                + th * (self.r[1][i]
+                    + th1 * (self.r[2][i] + th * (self.r[3][i] + th1 * self.r[4][i])));
+        }
+    }
+}
+
+/// Weighted RMS norm with the scale atol + rtol·max(|a|, |b|).
+fn error_norm(err: &[f64], a: &[f64], b: &[f64], o: &Options) -> f64 {
+    let n = err.len().max(1) as f64;
+    let s: f64 = err
+        .iter()
+        .zip(a.iter().zip(b))
+        .map(|(e, (x, y))| {
+            let sk = o.atol + o.rtol * x.abs().max(y.abs());
+            (e / sk) * (e / sk)
+        })
+        .sum();
+    (s / n).sqrt()
+}
+
+/// Adaptive Dormand–Prince 5(4) from `t0` to `t_end`. `observe` receives
+/// every accepted step as a [`DenseStep`], so callers sample the solution
+/// wherever they like (a fixed output grid, event location).
+pub fn dopri5<F, O>(
+    mut f: F,
+    t0: f64,
+    x0: &[f64],
+    t_end: f64,
+    opts: &Options,
+    mut observe: O,
+) -> Result<Stats, IntegrateError>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), Error>,
+    O: FnMut(&DenseStep, &[f64]),
+{
+    use dopri5_tableau::{A, B, B_HAT, C, D};
+    if !(opts.rtol > 0.0)
+        || !(opts.atol >= 0.0)
+        || !(opts.max_step > 0.0)
+        || !t0.is_finite()
+        || !t_end.is_finite()
+        || t_end < t0
+    {
+        return Err(IntegrateError::InvalidInput(
+            "dopri5 needs rtol > 0, atol ≥ 0, max_step > 0 and t0 ≤ t_end",
+        ));
+    }
+    if x0.iter().any(|v| !v.is_finite()) {
+        return Err(IntegrateError::InvalidInput(
+            "the initial state is not finite",
+        ));
+    }
+    let n = x0.len();
+    let mut stats = Stats::default();
+    let mut x = x0.to_vec();
+    let mut xnew = vec![0.0; n];
+    let mut tmp = vec![0.0; n];
+    let mut err = vec![0.0; n];
+    let mut k: [Vec<f64>; 7] = std::array::from_fn(|_| vec![0.0; n]);
+    let mut dense = DenseStep {
+        t0,
+        h: 0.0,
+        r: std::array::from_fn(|_| vec![0.0; n]),
+    };
+    call(&mut f, t0, &x, &mut k[0], &mut stats)?;
+    if t_end == t0 {
+        return Ok(stats);
+    }
+    let mut h = match opts.first_step {
+        Some(h) if h > 0.0 => h,
+        _ => initial_step(
+            &mut f,
+            t0,
+            &x,
+            &k[0],
+            t_end - t0,
+            opts,
+            &mut stats,
+            &mut tmp,
+            &mut xnew,
+        )?,
+    }
+    .min(opts.max_step)
+    .min(t_end - t0);
+    let (safe, facc1, facc2, beta) = (0.9, 1.0 / 0.2, 1.0 / 10.0, 0.04);
+    let expo1 = 0.2 - beta * 0.75;
+    let mut facold: f64 = 1e-4;
+    let mut last_rejected = false;
+    let mut t = t0;
+    loop {
+        if stats.accepted + stats.rejected >= opts.max_steps {
+            return Err(IntegrateError::TooManySteps {
+                t,
+                steps: opts.max_steps,
+            });
+        }
+        if 0.1 * h.abs() <= t.abs() * f64::EPSILON {
+            return Err(IntegrateError::StepSizeUnderflow { t, h });
+        }
+        let last = t + 1.01 * h >= t_end;
+        if last {
+            h = t_end - t;
+        }
+        for s in 1..7 {
+            for j in 0..n {
+                let mut acc = 0.0;
+                for (r, kr) in k.iter().take(s).enumerate() {
+                    acc += A[s][r] * kr[j];
+                }
+                tmp[j] = x[j] + h * acc;
+            }
+            let (_, rest) = k.split_at_mut(s);
+            call(&mut f, t + C[s] * h, &tmp, &mut rest[0], &mut stats)?;
+        }
+        // The last stage's argument is the fifth-order solution (FSAL).
+        xnew.copy_from_slice(&tmp);
+        for j in 0..n {
+            let mut acc = 0.0;
+            for r in 0..7 {
+                acc += (B[r] - B_HAT[r]) * k[r][j];
+            }
+            err[j] = h * acc;
+        }
+        let e = error_norm(&err, &x, &xnew, opts);
+        if !e.is_finite() {
+            // Treat as a failed step: shrink hard.
+            h *= 0.1;
+            stats.rejected += 1;
+            last_rejected = true;
+            continue;
+        }
+        let fac11 = e.powf(expo1);
+        let fac = (fac11 / facold.powf(beta) / safe).clamp(facc2, facc1);
+        let mut hnew = h / fac;
+        if e <= 1.0 {
+            facold = e.max(1e-4);
+            stats.accepted += 1;
+            // Dense output from the accepted step.
+            for j in 0..n {
+                let ydiff = xnew[j] - x[j];
+                let bspl = h * k[0][j] - ydiff;
+                dense.r[0][j] = x[j];
+                dense.r[1][j] = ydiff;
+                dense.r[2][j] = bspl;
+                dense.r[3][j] = ydiff - h * k[6][j] - bspl;
+                let mut acc = 0.0;
+                for r in 0..7 {
+                    acc += D[r] * k[r][j];
+                }
+                dense.r[4][j] = h * acc;
+            }
+            dense.t0 = t;
+            dense.h = h;
+            t = if last { t_end } else { t + h };
+            x.copy_from_slice(&xnew);
+            let (first, rest) = k.split_at_mut(1);
+            first[0].copy_from_slice(&rest[5]);
+            observe(&dense, &x);
+            if last {
+                return Ok(stats);
+            }
+            if last_rejected {
+                hnew = hnew.min(h);
+            }
+            last_rejected = false;
+            h = hnew.min(opts.max_step);
+        } else {
+            hnew = h / facc1.min(fac11 / safe);
+            stats.rejected += 1;
+            last_rejected = true;
+            h = hnew;
+        }
+    }
+}
+
+/// Hairer's starting step: from the sizes of x, f and an estimate of ẍ.
+#[allow(clippy::too_many_arguments)]
+fn initial_step<F>(
+    f: &mut F,
+    t0: f64,
+    x0: &[f64],
+    f0: &[f64],
+    span: f64,
+    o: &Options,
+    stats: &mut Stats,
+    x1: &mut [f64],
+    f1: &mut [f64],
+) -> Result<f64, IntegrateError>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), Error>,
+{
+    let n = x0.len().max(1) as f64;
+    let norm = |v: &[f64]| -> f64 {
+        (v.iter()
+            .zip(x0)
+            .map(|(a, x)| (a / (o.atol + o.rtol * x.abs())).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    };
+    let (d0, d1) = (norm(x0), norm(f0));
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    }
+    .min(span);
+    for j in 0..x0.len() {
+        x1[j] = x0[j] + h0 * f0[j];
+    }
+    let xcopy = x1.to_vec();
+    call(f, t0 + h0, &xcopy, f1, stats)?;
+    let diff: Vec<f64> = f1.iter().zip(f0).map(|(a, b)| a - b).collect();
+    let d2 = norm(&diff) / h0;
+    let h1 = if d1.max(d2) <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / d1.max(d2)).powf(0.2)
+    };
+    Ok((100.0 * h0).min(h1).min(span))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dopri5_tableau_is_consistent() {
+        use dopri5_tableau::*;
+        for s in 0..7 {
+            let row: f64 = A[s].iter().sum();
+            assert!((row - C[s]).abs() < 1e-15, "row {s}");
+        }
+        assert!((B.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        assert!((B_HAT.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        // Order conditions up to 5 for B, up to 4 for B_HAT (the bushy trees).
+        for q in 1..=5 {
+            let s: f64 = (0..7).map(|i| B[i] * C[i].powi(q - 1)).sum();
+            assert!((s - 1.0 / q as f64).abs() < 1e-14, "B, Σ b c^{}", q - 1);
+        }
+        for q in 1..=4 {
+            let s: f64 = (0..7).map(|i| B_HAT[i] * C[i].powi(q - 1)).sum();
+            assert!((s - 1.0 / q as f64).abs() < 1e-14, "B_HAT, Σ b c^{}", q - 1);
+        }
+        // Σ b_i a_ij c_j = 1/6 (a non-bushy third-order condition).
+        let s: f64 = (0..7)
+            .map(|i| B[i] * (0..6).map(|j| A[i][j] * C[j]).sum::<f64>())
+            .sum();
+        assert!((s - 1.0 / 6.0).abs() < 1e-14);
+    }
+
+    fn oscillator(_t: f64, x: &[f64], d: &mut [f64]) -> Result<(), Error> {
+        d[0] = x[1];
+        d[1] = -x[0];
+        Ok(())
+    }
+
+    #[test]
+    fn rk4_converges_with_order_four() {
+        let err = |h: f64| {
+            let mut last = vec![0.0; 2];
+            rk4(oscillator, 0.0, &[1.0, 0.0], 2.0, h, |_, x| {
+                last = x.to_vec()
+            })
+            .unwrap();
+            (last[0] - 2.0f64.cos()).abs()
+        };
+        let order = (err(0.02) / err(0.01)).log2();
+        assert!((order - 4.0).abs() < 0.1, "order {order}");
+    }
+
+    #[test]
+    fn dopri5_converges_with_order_five() {
+        // Fixed steps (tolerances so loose that every step is accepted).
+        let err = |h: f64| {
+            let o = Options {
+                rtol: 1e3,
+                atol: 1e3,
+                first_step: Some(h),
+                max_step: h,
+                max_steps: 1 << 20,
+            };
+            let mut last = vec![0.0; 2];
+            dopri5(oscillator, 0.0, &[1.0, 0.0], 2.0, &o, |_, x| {
+                last = x.to_vec()
+            })
+            .unwrap();
+            (last[0] - 2.0f64.cos()).abs()
+        };
+        let order = (err(0.04) / err(0.02)).log2();
+        assert!((order - 5.0).abs() < 0.2, "order {order}");
+    }
+
+    #[test]
+    fn dopri5_meets_its_tolerance_and_dense_output_interpolates() {
+        let o = Options {
+            rtol: 1e-10,
+            atol: 1e-12,
+            ..Options::default()
+        };
+        let mut worst: f64 = 0.0;
+        let mut buf = [0.0; 2];
+        let stats = dopri5(oscillator, 0.0, &[1.0, 0.0], 10.0, &o, |d, _| {
+            for k in 0..=4 {
+                let t = d.t0 + d.h * k as f64 / 4.0;
+                d.eval(t, &mut buf);
+                worst = worst.max((buf[0] - t.cos()).abs());
+            }
+        })
+        .unwrap();
+        assert!(worst < 1e-8, "dense output error {worst}");
+        assert!(
+            stats.accepted > 10
+                && stats.rhs_evaluations == 6 * (stats.accepted + stats.rejected) + 2
+        );
+    }
+
+    #[test]
+    fn a_failing_rhs_stops_with_its_time_and_state() {
+        let r = dopri5(
+            |t, _x: &[f64], d: &mut [f64]| {
+                d[0] = 1.0;
+                if t > 0.5 {
+                    Err(Error::SingularMassMatrix)
+                } else {
+                    Ok(())
+                }
+            },
+            0.0,
+            &[0.0],
+            1.0,
+            &Options::default(),
+            |_, _| {},
+        );
+        match r {
+            Err(IntegrateError::Rhs { t, error, .. }) => {
+                assert!(t > 0.5);
+                assert_eq!(error, Error::SingularMassMatrix);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn too_many_steps_is_an_error() {
+        let o = Options {
+            max_steps: 3,
+            rtol: 1e-12,
+            atol: 1e-12,
+            ..Options::default()
+        };
+        let r = dopri5(oscillator, 0.0, &[1.0, 0.0], 100.0, &o, |_, _| {});
+        assert!(
+            matches!(r, Err(IntegrateError::TooManySteps { .. })),
+            "{r:?}"
+        );
+    }
+}
