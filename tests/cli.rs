@@ -136,3 +136,98 @@ fn eval_refuses_a_violated_constraint() {
         "{out}"
     );
 }
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("sinew-sim-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn simulate_writes_the_trajectory_and_a_summary() {
+    let dir = temp_dir("default");
+    let (code, out, err) = sinew(
+        &[
+            "simulate",
+            "examples/models/sphere_muscle.rs",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("sphere_muscle: t = 0..10 s, "), "{out}");
+    assert!(
+        out.contains("rhs evaluations, max relative energy drift"),
+        "{out}"
+    );
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t,theta,phi,theta_dot,phi_dot,L_tot,energy")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 1001);
+    assert_eq!(rows[0][..5], [0.0, 1.2, 0.4, 0.5, -0.8]);
+    assert_eq!(rows[1000][0], 10.0);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn seed_energy_drift_is_below_1e_9_at_tight_tolerances() {
+    let dir = temp_dir("drift");
+    let (code, _, err) = sinew(
+        &[
+            "simulate",
+            "examples/models/sphere_muscle.rs",
+            "--rtol",
+            "1e-12",
+            "--atol",
+            "1e-12",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let energy: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    let drift = energy
+        .iter()
+        .map(|e| (e - energy[0]).abs() / energy[0].abs())
+        .fold(0.0, f64::max);
+    assert!(drift <= 1e-9, "drift {drift}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn simulate_reports_bad_input_in_one_line() {
+    let dir = temp_dir("bad");
+    let d = dir.to_str().unwrap();
+    for (args, says) in [
+        (vec!["--init", "theta=0"], "singular"),
+        (vec!["--set", "Ax=0.1,Ay=0.1,Az=0.1"], "constraint violated"),
+        (vec!["--set", "R=nan"], "not finite"),
+        (vec!["--set", "Q=1"], "unknown name `Q`"),
+        (vec!["--method", "euler"], "--method must be"),
+        (vec!["--t-end=-1"], "--t-end must be positive"),
+    ] {
+        let mut all = vec!["simulate", "examples/models/sphere_muscle.rs", "--out", d];
+        all.extend(args.iter().copied());
+        let (code, _, err) = sinew(&all, "");
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(
+            err.starts_with("sinew: error: ") && err.contains(says),
+            "{args:?}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -302,3 +302,44 @@ fn the_c_program_prints_what_the_rust_program_prints() {
     }
     let _ = std::fs::remove_file(out);
 }
+
+#[test]
+fn the_tape_computes_what_the_generated_rust_computes() {
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    use sinew_codegen::optimize::{Kind, Program};
+    let path = format!("{}/models/sphere_muscle.rs", env!("CARGO_MANIFEST_DIR"));
+    let program = Program::build(&sinew_codegen::parse_model_file(path).unwrap());
+    let tape = Tape::new(&program);
+    let mut regs = Registers::default();
+    let mut c = vec![0.0; program.nc];
+    tape.run(
+        Kind::Prepare,
+        &[],
+        &[],
+        &[],
+        &SphereMuscle::DEFAULTS,
+        &mut c,
+        &mut regs,
+    )
+    .unwrap();
+    assert_eq!(c, SphereMuscle::prepare(&SphereMuscle::DEFAULTS).to_vec());
+    for pt in points("sphere_muscle").iter().take(50) {
+        let mut xd = [0.0; 4];
+        tape.run(
+            Kind::Rhs,
+            &pt.x[..2],
+            &pt.x[2..],
+            &c,
+            &[],
+            &mut xd,
+            &mut regs,
+        )
+        .unwrap();
+        let x: [f64; 4] = pt.x.clone().try_into().unwrap();
+        // Same operations in the same order: bit-for-bit equal.
+        assert_eq!(
+            xd,
+            SphereMuscle::rhs(0.0, &x, &SphereMuscle::prepare(&SphereMuscle::DEFAULTS)).unwrap()
+        );
+    }
+}

@@ -40,7 +40,8 @@
 //! assert_eq!(xd, [0.0, -4.0]);
 //! ```
 
-pub mod integrate;
+/// Integrators: RK4 and Dormand–Prince 5(4) with dense output.
+pub use sinew_integrate as integrate;
 
 use std::fmt;
 

@@ -4,6 +4,7 @@
 mod emit;
 mod eval;
 mod show;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -45,6 +46,36 @@ enum Command {
         #[arg(long, default_value = "all")]
         lang: String,
     },
+    /// Simulate a model from its file and write DIR/trajectory.csv.
+    Simulate {
+        /// The model file.
+        model: String,
+        /// Parameter values, e.g. R=1.2,k=30 (others keep their defaults).
+        #[arg(long)]
+        set: Option<String>,
+        /// Initial coordinates, e.g. theta=0.8,phi=0.1.
+        #[arg(long)]
+        init: Option<String>,
+        /// Initial speeds, e.g. theta=0.5.
+        #[arg(long)]
+        speeds: Option<String>,
+        /// End time in seconds.
+        #[arg(long, default_value_t = 10.0)]
+        t_end: f64,
+        /// Output interval in seconds.
+        #[arg(long, default_value_t = 0.01)]
+        dt_out: f64,
+        #[arg(long, default_value_t = 1e-10)]
+        rtol: f64,
+        #[arg(long, default_value_t = 1e-10)]
+        atol: f64,
+        /// dopri5 (adaptive) or rk4 (fixed step).
+        #[arg(long, default_value = "dopri5")]
+        method: String,
+        /// Output directory (default ./sinew-out/<model>/).
+        #[arg(long)]
+        out: Option<String>,
+    },
 }
 
 pub fn run() -> i32 {
@@ -60,6 +91,31 @@ pub fn run() -> i32 {
         Command::Show { model, latex } => with_model(&model, |m| show::run(m, latex)),
         Command::Eval { model } => with_model(&model, eval::run),
         Command::Emit { model, out, lang } => with_model(&model, |m| emit::run(m, &out, &lang)),
+        Command::Simulate {
+            model,
+            set,
+            init,
+            speeds,
+            t_end,
+            dt_out,
+            rtol,
+            atol,
+            method,
+            out,
+        } => {
+            let args = simulate::Args {
+                set,
+                init,
+                speeds,
+                t_end,
+                dt_out,
+                rtol,
+                atol,
+                method,
+                out,
+            };
+            with_model(&model, |m| simulate::run(m, &args))
+        }
     }
 }
 

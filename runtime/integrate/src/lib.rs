@@ -2,13 +2,12 @@
 //! 5(4) with Hairer's PI step-size control and dense output.
 //!
 //! Work arrays are allocated once per run, never per step. The right-hand
-//! side is any `FnMut(t, x, ẋ) -> Result<(), Error>`, so generated models,
-//! the CLI's tape and hand-written systems all plug in. An implicit solver
-//! for stiff muscle dynamics would be a third function of the same shape.
+//! side is any `FnMut(t, x, ẋ) -> Result<(), E>`, so generated models, the
+//! CLI's tape and hand-written systems all plug in, each with its own error
+//! type. An implicit solver for stiff muscle dynamics would be a third
+//! function of the same shape. Re-exported by the runtime as `sinew::integrate`.
 
 use std::fmt;
-
-use crate::Error;
 
 /// Tolerances and limits of an adaptive run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,13 +42,9 @@ pub struct Stats {
 
 /// Why a run stopped early.
 #[derive(Clone, Debug, PartialEq)]
-pub enum IntegrateError {
+pub enum IntegrateError<E> {
     /// The right-hand side failed (a singular mass matrix, a non-finite value).
-    Rhs {
-        t: f64,
-        state: Vec<f64>,
-        error: Error,
-    },
+    Rhs { t: f64, state: Vec<f64>, error: E },
     /// The step size fell below what the time's precision can resolve.
     StepSizeUnderflow { t: f64, h: f64 },
     /// `max_steps` steps were not enough.
@@ -58,7 +53,7 @@ pub enum IntegrateError {
     InvalidInput(&'static str),
 }
 
-impl fmt::Display for IntegrateError {
+impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             IntegrateError::Rhs { t, state, error } => {
@@ -75,17 +70,22 @@ impl fmt::Display for IntegrateError {
     }
 }
 
-impl std::error::Error for IntegrateError {}
+impl<E: fmt::Display + fmt::Debug> std::error::Error for IntegrateError<E> {}
 
-fn call<F>(
+/// x > 0, and false for NaN.
+fn positive(x: f64) -> bool {
+    x > 0.0
+}
+
+fn call<F, E>(
     f: &mut F,
     t: f64,
     x: &[f64],
     out: &mut [f64],
     stats: &mut Stats,
-) -> Result<(), IntegrateError>
+) -> Result<(), IntegrateError<E>>
 where
-    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), Error>,
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
 {
     stats.rhs_evaluations += 1;
     f(t, x, out).map_err(|error| IntegrateError::Rhs {
@@ -98,19 +98,19 @@ where
 /// Classic fourth-order Runge–Kutta with fixed step `h` from `t0` to `t_end`
 /// (the last step shortened to land on `t_end`). `observe(t, x)` sees the
 /// initial state and every step.
-pub fn rk4<F, O>(
+pub fn rk4<F, O, E>(
     mut f: F,
     t0: f64,
     x0: &[f64],
     t_end: f64,
     h: f64,
     mut observe: O,
-) -> Result<Stats, IntegrateError>
+) -> Result<Stats, IntegrateError<E>>
 where
-    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), Error>,
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
     O: FnMut(f64, &[f64]),
 {
-    if !(h > 0.0) || !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
+    if !positive(h) || !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
         return Err(IntegrateError::InvalidInput(
             "rk4 needs h > 0 and t0 ≤ t_end",
         ));
@@ -127,7 +127,8 @@ where
     let mut stats = Stats::default();
     let mut t = t0;
     observe(t, &x);
-    let steps = ((t_end - t0) / h).ceil() as usize;
+    // A hair under, so that a span of exactly k steps is not k + 1.
+    let steps = ((t_end - t0) / h * (1.0 - 1e-12)).ceil() as usize;
     for i in 0..steps {
         let hh = if i + 1 == steps { t_end - t } else { h };
         call(&mut f, t, &x, &mut k1, &mut stats)?;
@@ -265,22 +266,23 @@ fn error_norm(err: &[f64], a: &[f64], b: &[f64], o: &Options) -> f64 {
 /// Adaptive Dormand–Prince 5(4) from `t0` to `t_end`. `observe` receives
 /// every accepted step as a [`DenseStep`], so callers sample the solution
 /// wherever they like (a fixed output grid, event location).
-pub fn dopri5<F, O>(
+pub fn dopri5<F, O, E>(
     mut f: F,
     t0: f64,
     x0: &[f64],
     t_end: f64,
     opts: &Options,
     mut observe: O,
-) -> Result<Stats, IntegrateError>
+) -> Result<Stats, IntegrateError<E>>
 where
-    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), Error>,
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
     O: FnMut(&DenseStep, &[f64]),
 {
     use dopri5_tableau::{A, B, B_HAT, C, D};
-    if !(opts.rtol > 0.0)
-        || !(opts.atol >= 0.0)
-        || !(opts.max_step > 0.0)
+    if !positive(opts.rtol)
+        || opts.atol.is_nan()
+        || opts.atol < 0.0
+        || !positive(opts.max_step)
         || !t0.is_finite()
         || !t_end.is_finite()
         || t_end < t0
@@ -419,7 +421,7 @@ where
 
 /// Hairer's starting step: from the sizes of x, f and an estimate of ẍ.
 #[allow(clippy::too_many_arguments)]
-fn initial_step<F>(
+fn initial_step<F, E>(
     f: &mut F,
     t0: f64,
     x0: &[f64],
@@ -429,9 +431,9 @@ fn initial_step<F>(
     stats: &mut Stats,
     x1: &mut [f64],
     f1: &mut [f64],
-) -> Result<f64, IntegrateError>
+) -> Result<f64, IntegrateError<E>>
 where
-    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), Error>,
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
 {
     let n = x0.len().max(1) as f64;
     let norm = |v: &[f64]| -> f64 {
@@ -493,7 +495,11 @@ mod tests {
         assert!((s - 1.0 / 6.0).abs() < 1e-14);
     }
 
-    fn oscillator(_t: f64, x: &[f64], d: &mut [f64]) -> Result<(), Error> {
+    /// The rhs error of the tests.
+    #[derive(Debug, PartialEq)]
+    struct Singular;
+
+    fn oscillator(_t: f64, x: &[f64], d: &mut [f64]) -> Result<(), Singular> {
         d[0] = x[1];
         d[1] = -x[0];
         Ok(())
@@ -564,11 +570,7 @@ mod tests {
         let r = dopri5(
             |t, _x: &[f64], d: &mut [f64]| {
                 d[0] = 1.0;
-                if t > 0.5 {
-                    Err(Error::SingularMassMatrix)
-                } else {
-                    Ok(())
-                }
+                if t > 0.5 { Err(Singular) } else { Ok(()) }
             },
             0.0,
             &[0.0],
@@ -579,7 +581,7 @@ mod tests {
         match r {
             Err(IntegrateError::Rhs { t, error, .. }) => {
                 assert!(t > 0.5);
-                assert_eq!(error, Error::SingularMassMatrix);
+                assert_eq!(error, Singular);
             }
             other => panic!("{other:?}"),
         }
