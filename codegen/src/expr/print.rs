@@ -327,6 +327,10 @@ impl Printer<'_> {
         // then parenthesized sums; alphabetical within each class.
         let class = |p: &Printed| -> u8 {
             let t = p.0.as_str();
+            if p.1 < PREC_MUL {
+                // Parenthesized when joined: sums and negated terms go last.
+                return 4;
+            }
             if t.starts_with(|c: char| c.is_ascii_digit()) {
                 return 0;
             }
@@ -334,20 +338,18 @@ impl Printer<'_> {
                 .chars()
                 .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '\\')
                 .collect();
-            if t.starts_with('(') || t.starts_with("\\left(") {
-                3
-            } else if head.starts_with("Derivative")
+            if head.starts_with("Derivative")
                 || head.starts_with("\\dot")
                 || head.starts_with("\\ddot")
             {
-                2
+                3
             } else if t[head.len()..].starts_with('(')
                 || t.starts_with("\\sin")
                 || t.starts_with("\\cos")
             {
-                1
+                2
             } else {
-                0
+                1
             }
         };
         num.sort_by(|a, b| (class(a), &a.0).cmp(&(class(b), &b.0)));
