@@ -1,14 +1,14 @@
 //! Trajectories of the seed and the double pendulum against SciPy's
 //! solve_ivp (DOP853, rtol = atol = 1e-12; tests/reference/scipy_trajectories.py),
-//! integrated here by Dormand–Prince 5(4) over the compiled tape.
+//! integrated here by DOP853 and by Dormand–Prince 5(4) over the compiled tape.
 
 mod support;
 
 use sinew_codegen::optimize::tape::{Registers, Tape};
 use sinew_codegen::optimize::{Kind, Program};
-use sinew_integrate::{Options, dopri5};
+use sinew_integrate::{Options, dop853, dopri5};
 
-fn check(name: &str) {
+fn check(name: &str, method: &str) {
     let fx = support::fixture(&format!("{name}_trajectory"));
     let model = support::load_model(name);
     let nums = |v: &serde_json::Value| -> Vec<f64> {
@@ -45,14 +45,18 @@ fn check(name: &str) {
     let mut next = 1;
     let mut buf = vec![0.0; 2 * n];
     let t_end = *times.last().unwrap();
-    dopri5(rhs, 0.0, &x0, t_end, &opts, |step, _| {
+    let sample = |step: &sinew_integrate::DenseStep, _: &[f64]| {
         while next < times.len() && times[next] <= step.t1() + 1e-12 {
             step.eval(times[next], &mut buf);
             got.push(buf.clone());
             next += 1;
         }
-    })
-    .unwrap();
+    };
+    if method == "dop853" {
+        dop853(rhs, 0.0, &x0, t_end, &opts, sample).unwrap();
+    } else {
+        dopri5(rhs, 0.0, &x0, t_end, &opts, sample).unwrap();
+    }
     assert_eq!(got.len(), times.len());
     let mut worst: f64 = 0.0;
     for (k, (g, w)) in got.iter().zip(&want).enumerate() {
@@ -62,15 +66,17 @@ fn check(name: &str) {
             assert!(e <= 1e-8, "{name} at t = {}: {a} vs SciPy {b}", times[k]);
         }
     }
-    eprintln!("{name}: worst relative difference from SciPy {worst:.2e}");
+    eprintln!("{name} ({method}): worst relative difference from SciPy {worst:.2e}");
 }
 
 #[test]
 fn seed_trajectory_matches_scipy() {
-    check("sphere_muscle");
+    check("sphere_muscle", "dop853");
+    check("sphere_muscle", "dopri5");
 }
 
 #[test]
 fn double_pendulum_trajectory_matches_scipy() {
-    check("double_pendulum");
+    check("double_pendulum", "dop853");
+    check("double_pendulum", "dopri5");
 }

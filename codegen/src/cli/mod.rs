@@ -69,8 +69,8 @@ enum Command {
         rtol: f64,
         #[arg(long, default_value_t = 1e-10)]
         atol: f64,
-        /// dopri5 (adaptive) or rk4 (fixed step).
-        #[arg(long, default_value = "dopri5")]
+        /// dop853 or dopri5 (adaptive), or rk4 (fixed step).
+        #[arg(long, default_value = "dop853")]
         method: String,
         /// Output directory (default ./sinew-out/<model>/).
         #[arg(long)]

@@ -120,7 +120,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let mut samples: Vec<(f64, Vec<f64>)> = vec![(0.0, x0.clone())];
     let started = Instant::now();
     let stats = match a.method.as_str() {
-        "dopri5" => {
+        "dop853" | "dopri5" => {
             let opts = Options {
                 rtol: a.rtol,
                 atol: a.atol,
@@ -128,13 +128,18 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             };
             let mut next = 1;
             let mut buf = vec![0.0; 2 * n];
-            integrate::dopri5(rhs, 0.0, &x0, a.t_end, &opts, |step, _| {
+            let sample = |step: &integrate::DenseStep, _: &[f64]| {
                 while next <= n_out && grid(next) <= step.t1() + 1e-12 * a.t_end {
                     step.eval(grid(next), &mut buf);
                     samples.push((grid(next), buf.clone()));
                     next += 1;
                 }
-            })
+            };
+            if a.method == "dop853" {
+                integrate::dop853(rhs, 0.0, &x0, a.t_end, &opts, sample)
+            } else {
+                integrate::dopri5(rhs, 0.0, &x0, a.t_end, &opts, sample)
+            }
         }
         "rk4" => {
             let m = (a.dt_out / 1e-3).round().max(1.0);
@@ -147,7 +152,11 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 count += 1;
             })
         }
-        other => return Err(format!("--method must be dopri5 or rk4, not `{other}`")),
+        other => {
+            return Err(format!(
+                "--method must be dop853, dopri5 or rk4, not `{other}`"
+            ));
+        }
     }
     .map_err(|e| match e {
         IntegrateError::Rhs { t, state, error } => {

@@ -18,6 +18,10 @@ pub struct Options {
     pub first_step: Option<f64>,
     pub max_step: f64,
     pub max_steps: usize,
+    /// Compute the method's own dense output (DOP853 spends three extra
+    /// stages per step on it). When off, a step is interpolated by the cubic
+    /// Hermite polynomial of its end points and derivatives.
+    pub dense_output: bool,
 }
 
 impl Default for Options {
@@ -28,6 +32,7 @@ impl Default for Options {
             first_step: None,
             max_step: f64::INFINITY,
             max_steps: 1_000_000,
+            dense_output: true,
         }
     }
 }
@@ -224,15 +229,34 @@ pub mod dopri5_tableau {
 }
 
 /// The state between two accepted steps, as Hairer's dense output: a
-/// polynomial in θ = (t − t₀)/h accurate to the method's order.
+/// polynomial in θ = (t − t₀)/h accurate to the method's order (4 for
+/// Dormand–Prince 5(4), 7 for DOP853).
 #[derive(Clone, Debug)]
 pub struct DenseStep {
     pub t0: f64,
     pub h: f64,
-    r: [Vec<f64>; 5],
+    kind: DenseKind,
+    /// Dopri5: Hairer's rcont1..5. Dop853: the state at t0, then F₁..F₇.
+    r: Vec<Vec<f64>>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum DenseKind {
+    Dopri5,
+    Dop853,
 }
 
 impl DenseStep {
+    fn new(kind: DenseKind, t0: f64, n: usize) -> DenseStep {
+        let rows = if kind == DenseKind::Dopri5 { 5 } else { 8 };
+        DenseStep {
+            t0,
+            h: 0.0,
+            kind,
+            r: vec![vec![0.0; n]; rows],
+        }
+    }
+
     pub fn t1(&self) -> f64 {
         self.t0 + self.h
     }
@@ -241,10 +265,25 @@ impl DenseStep {
     pub fn eval(&self, t: f64, out: &mut [f64]) {
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = self.r[0][i]
-                + th * (self.r[1][i]
-                    + th1 * (self.r[2][i] + th * (self.r[3][i] + th1 * self.r[4][i])));
+        let r = &self.r;
+        match self.kind {
+            DenseKind::Dopri5 => {
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o =
+                        r[0][i] + th * (r[1][i] + th1 * (r[2][i] + th * (r[3][i] + th1 * r[4][i])));
+                }
+            }
+            DenseKind::Dop853 => {
+                // y0 + θ(F1 + (1−θ)(F2 + θ(F3 + (1−θ)(F4 + …)))), innermost first.
+                for (i, o) in out.iter_mut().enumerate() {
+                    let mut acc = 0.0;
+                    for (k, f) in r[1..].iter().rev().enumerate() {
+                        acc += f[i];
+                        acc *= if k % 2 == 0 { th } else { th1 };
+                    }
+                    *o = r[0][i] + acc;
+                }
+            }
         }
     }
 }
@@ -303,11 +342,7 @@ where
     let mut tmp = vec![0.0; n];
     let mut err = vec![0.0; n];
     let mut k: [Vec<f64>; 7] = std::array::from_fn(|_| vec![0.0; n]);
-    let mut dense = DenseStep {
-        t0,
-        h: 0.0,
-        r: std::array::from_fn(|_| vec![0.0; n]),
-    };
+    let mut dense = DenseStep::new(DenseKind::Dopri5, t0, n);
     call(&mut f, t0, &x, &mut k[0], &mut stats)?;
     if t_end == t0 {
         return Ok(stats);
@@ -401,6 +436,196 @@ where
             x.copy_from_slice(&xnew);
             let (first, rest) = k.split_at_mut(1);
             first[0].copy_from_slice(&rest[5]);
+            observe(&dense, &x);
+            if last {
+                return Ok(stats);
+            }
+            if last_rejected {
+                hnew = hnew.min(h);
+            }
+            last_rejected = false;
+            h = hnew.min(opts.max_step);
+        } else {
+            hnew = h / facc1.min(fac11 / safe);
+            stats.rejected += 1;
+            last_rejected = true;
+            h = hnew;
+        }
+    }
+}
+
+pub mod dop853_tableau;
+
+/// Adaptive Dormand–Prince 8(5,3) (Hairer's DOP853): 12 stages per step, an
+/// error estimate combining the 5th- and 3rd-order embedded solutions, PI
+/// step control, and a 7th-order dense output (3 more stages per accepted
+/// step). The method of choice at tight tolerances.
+pub fn dop853<F, O, E>(
+    mut f: F,
+    t0: f64,
+    x0: &[f64],
+    t_end: f64,
+    opts: &Options,
+    mut observe: O,
+) -> Result<Stats, IntegrateError<E>>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    O: FnMut(&DenseStep, &[f64]),
+{
+    use dop853_tableau::{A, B, C, D, E3, E5};
+    if !positive(opts.rtol)
+        || opts.atol.is_nan()
+        || opts.atol < 0.0
+        || !positive(opts.max_step)
+        || !t0.is_finite()
+        || !t_end.is_finite()
+        || t_end < t0
+    {
+        return Err(IntegrateError::InvalidInput(
+            "dop853 needs rtol > 0, atol ≥ 0, max_step > 0 and t0 ≤ t_end",
+        ));
+    }
+    if x0.iter().any(|v| !v.is_finite()) {
+        return Err(IntegrateError::InvalidInput(
+            "the initial state is not finite",
+        ));
+    }
+    let n = x0.len();
+    let mut stats = Stats::default();
+    let mut x = x0.to_vec();
+    let mut xnew = vec![0.0; n];
+    let mut tmp = vec![0.0; n];
+    // 12 stages, the derivative at the new point (13th), 3 dense-output stages.
+    let mut k: Vec<Vec<f64>> = vec![vec![0.0; n]; 16];
+    let mut dense = DenseStep::new(DenseKind::Dop853, t0, n);
+    call(&mut f, t0, &x, &mut k[0], &mut stats)?;
+    if t_end == t0 {
+        return Ok(stats);
+    }
+    let mut h = match opts.first_step {
+        Some(h) if h > 0.0 => h,
+        _ => initial_step(
+            &mut f,
+            t0,
+            &x,
+            &k[0].clone(),
+            t_end - t0,
+            opts,
+            &mut stats,
+            &mut tmp,
+            &mut xnew,
+        )?,
+    }
+    .min(opts.max_step)
+    .min(t_end - t0);
+    // Hairer's DOP853 defaults, with a small β for PI control.
+    let (safe, facc1, facc2, beta) = (0.9, 1.0 / 0.333, 1.0 / 6.0, 0.04);
+    let expo1 = 1.0 / 8.0 - beta * 0.2;
+    let mut facold: f64 = 1e-4;
+    let mut last_rejected = false;
+    let mut t = t0;
+    // The tableau's nonzero entries, once: most of A, B and D are zeros.
+    let nonzero = |row: &[f64]| -> Vec<(usize, f64)> {
+        row.iter()
+            .enumerate()
+            .filter(|(_, a)| **a != 0.0)
+            .map(|(r, a)| (r, *a))
+            .collect()
+    };
+    let a_rows: Vec<Vec<(usize, f64)>> = A.iter().map(|r| nonzero(r)).collect();
+    let b_row = nonzero(&B);
+    let (e3_row, e5_row) = (nonzero(&E3), nonzero(&E5));
+    let d_rows: Vec<Vec<(usize, f64)>> = D.iter().map(|r| nonzero(r)).collect();
+    let stage = |s: usize, k: &[Vec<f64>], x: &[f64], h: f64, tmp: &mut [f64]| {
+        tmp.copy_from_slice(x);
+        for &(r, a) in &a_rows[s] {
+            let ha = h * a;
+            for (t, kr) in tmp.iter_mut().zip(&k[r]) {
+                *t += ha * kr;
+            }
+        }
+    };
+    loop {
+        if stats.accepted + stats.rejected >= opts.max_steps {
+            return Err(IntegrateError::TooManySteps {
+                t,
+                steps: opts.max_steps,
+            });
+        }
+        if 0.1 * h.abs() <= t.abs() * f64::EPSILON {
+            return Err(IntegrateError::StepSizeUnderflow { t, h });
+        }
+        let last = t + 1.01 * h >= t_end;
+        if last {
+            h = t_end - t;
+        }
+        for s in 1..12 {
+            stage(s, &k, &x, h, &mut tmp);
+            call(&mut f, t + C[s] * h, &tmp, &mut k[s], &mut stats)?;
+        }
+        xnew.copy_from_slice(&x);
+        for &(r, b) in &b_row {
+            let hb = h * b;
+            for (y, kr) in xnew.iter_mut().zip(&k[r]) {
+                *y += hb * kr;
+            }
+        }
+        call(&mut f, t + h, &xnew, &mut k[12], &mut stats)?;
+        // err = |h| · ‖e5‖² / sqrt(n (‖e5‖² + 0.01 ‖e3‖²)), in the scaled norm.
+        let (mut e5, mut e3) = (0.0, 0.0);
+        for j in 0..n {
+            let sk = opts.atol + opts.rtol * x[j].abs().max(xnew[j].abs());
+            let a5: f64 = e5_row.iter().map(|&(r, c)| c * k[r][j]).sum();
+            let a3: f64 = e3_row.iter().map(|&(r, c)| c * k[r][j]).sum();
+            e5 += (a5 / sk) * (a5 / sk);
+            e3 += (a3 / sk) * (a3 / sk);
+        }
+        let denom = e5 + 0.01 * e3;
+        let e = if denom > 0.0 {
+            h.abs() * e5 / (denom * n.max(1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        if !e.is_finite() {
+            h *= 0.1;
+            stats.rejected += 1;
+            last_rejected = true;
+            continue;
+        }
+        let fac11 = e.powf(expo1);
+        let fac = (fac11 / facold.powf(beta) / safe).clamp(facc2, facc1);
+        let mut hnew = h / fac;
+        if e <= 1.0 {
+            facold = e.max(1e-4);
+            stats.accepted += 1;
+            // The three extra stages and the 7th-order interpolant, or the
+            // cubic Hermite one (F₄.. zero) when dense output is off.
+            if opts.dense_output {
+                for s in 13..16 {
+                    stage(s, &k, &x, h, &mut tmp);
+                    call(&mut f, t + C[s] * h, &tmp, &mut k[s], &mut stats)?;
+                }
+            }
+            for j in 0..n {
+                let dy = xnew[j] - x[j];
+                dense.r[0][j] = x[j];
+                dense.r[1][j] = dy;
+                dense.r[2][j] = h * k[0][j] - dy;
+                dense.r[3][j] = 2.0 * dy - h * (k[12][j] + k[0][j]);
+                for (m, drow) in d_rows.iter().enumerate() {
+                    dense.r[4 + m][j] = if opts.dense_output {
+                        h * drow.iter().map(|&(r, c)| c * k[r][j]).sum::<f64>()
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            dense.t0 = t;
+            dense.h = h;
+            t = if last { t_end } else { t + h };
+            x.copy_from_slice(&xnew);
+            let (first, rest) = k.split_at_mut(1);
+            first[0].copy_from_slice(&rest[11]);
             observe(&dense, &x);
             if last {
                 return Ok(stats);
@@ -528,7 +753,7 @@ mod tests {
                 atol: 1e3,
                 first_step: Some(h),
                 max_step: h,
-                max_steps: 1 << 20,
+                ..Options::default()
             };
             let mut last = vec![0.0; 2];
             dopri5(oscillator, 0.0, &[1.0, 0.0], 2.0, &o, |_, x| {
@@ -585,6 +810,62 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn dop853_tableau_is_consistent() {
+        use dop853_tableau::*;
+        for s in 0..16 {
+            let row: f64 = A[s].iter().sum();
+            assert!((row - C[s]).abs() < 1e-13, "row {s}: {row} vs {}", C[s]);
+        }
+        for q in 1..=8 {
+            let sum: f64 = (0..12).map(|i| B[i] * C[i].powi(q - 1)).sum();
+            assert!((sum - 1.0 / q as f64).abs() < 1e-13, "Σ b c^{}", q - 1);
+        }
+    }
+
+    #[test]
+    fn dop853_converges_with_order_eight() {
+        let err = |h: f64| {
+            let o = Options {
+                rtol: 1e3,
+                atol: 1e3,
+                first_step: Some(h),
+                max_step: h,
+                ..Options::default()
+            };
+            let mut last = vec![0.0; 2];
+            dop853(oscillator, 0.0, &[1.0, 0.0], 4.0, &o, |_, x| {
+                last = x.to_vec()
+            })
+            .unwrap();
+            (last[0] - 4.0f64.cos()).abs()
+        };
+        let order = (err(0.4) / err(0.2)).log2();
+        assert!((order - 8.0).abs() < 0.5, "order {order}");
+    }
+
+    #[test]
+    fn dop853_dense_output_is_accurate() {
+        let o = Options {
+            rtol: 1e-12,
+            atol: 1e-12,
+            ..Options::default()
+        };
+        let mut worst: f64 = 0.0;
+        let mut buf = [0.0; 2];
+        dop853(oscillator, 0.0, &[1.0, 0.0], 10.0, &o, |d, _| {
+            for k in 0..=8 {
+                let t = d.t0 + d.h * k as f64 / 8.0;
+                d.eval(t, &mut buf);
+                worst = worst
+                    .max((buf[0] - t.cos()).abs())
+                    .max((buf[1] + t.sin()).abs());
+            }
+        })
+        .unwrap();
+        assert!(worst < 1e-10, "dense output error {worst}");
     }
 
     #[test]

@@ -1,0 +1,92 @@
+//! The seed for 10 s through its generated Rust and DOP853 (rtol = atol =
+//! 1e-10 unless given), repeated; prints one JSON line with the steps, rhs
+//! evaluations, energy drift and the median wall time. Used by
+//! tests/peers/simulate_bench.py to compare with CasADi and SciPy.
+//!
+//!     cargo run --release -p sinew-examples --bin simulate_seed [-- TOL [REPEATS]]
+
+use std::time::Instant;
+
+use sinew::integrate::{Options, dop853};
+use sinew_examples::sphere_muscle::SphereMuscle;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let tol: f64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(1e-10);
+    let repeats: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(50);
+    let c = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
+    let x0 = SphereMuscle::INITIAL_STATE;
+    let e0 = SphereMuscle::energy(&x0, &c);
+    // Drift is measured at the steps, so the 7th-order interpolant is not needed.
+    let opts = Options {
+        rtol: tol,
+        atol: tol,
+        dense_output: false,
+        ..Options::default()
+    };
+    let mut times = Vec::with_capacity(repeats);
+    let mut last = None;
+    for _ in 0..repeats {
+        let mut drift: f64 = 0.0;
+        let start = Instant::now();
+        let stats = dop853(
+            |_t, x: &[f64], xd: &mut [f64]| {
+                let x: &[f64; 4] = x.try_into().map_err(|_| sinew::Error::WrongLength)?;
+                xd.copy_from_slice(&SphereMuscle::rhs(0.0, x, &c)?);
+                Ok::<(), sinew::Error>(())
+            },
+            0.0,
+            &x0,
+            10.0,
+            &opts,
+            |_, x| {
+                let x: [f64; 4] = [x[0], x[1], x[2], x[3]];
+                drift = drift.max((SphereMuscle::energy(&x, &c) - e0).abs() / e0.abs());
+            },
+        )
+        .expect("the seed integrates");
+        times.push(start.elapsed().as_secs_f64());
+        last = Some((stats, drift));
+    }
+    times.sort_by(f64::total_cmp);
+    let (stats, drift) = last.expect("at least one run");
+    // The rhs alone, at the states the integrator visited: the integrator's
+    // own overhead is the rest of the wall time.
+    let mut visited: Vec<[f64; 4]> = Vec::new();
+    dop853(
+        |_t, x: &[f64], xd: &mut [f64]| {
+            let x: [f64; 4] = [x[0], x[1], x[2], x[3]];
+            visited.push(x);
+            xd.copy_from_slice(&SphereMuscle::rhs(0.0, &x, &c)?);
+            Ok::<(), sinew::Error>(())
+        },
+        0.0,
+        &x0,
+        10.0,
+        &opts,
+        |_, _| {},
+    )
+    .expect("the seed integrates");
+    let mut rhs_times = Vec::with_capacity(repeats);
+    let mut sink = 0.0;
+    for _ in 0..repeats {
+        let start = Instant::now();
+        for x in &visited {
+            sink += SphereMuscle::rhs(0.0, std::hint::black_box(x), &c)
+                .expect("visited states are regular")[2];
+        }
+        rhs_times.push(start.elapsed().as_secs_f64());
+    }
+    rhs_times.sort_by(f64::total_cmp);
+    std::hint::black_box(sink);
+    let (wall, rhs) = (times[times.len() / 2], rhs_times[rhs_times.len() / 2]);
+    println!(
+        "{{\"path\": \"generated Rust + dop853\", \"rtol\": {tol:e}, \"steps\": {}, \"rejected\": {}, \"rhs_evaluations\": {}, \"energy_drift\": {drift:e}, \"wall_ms\": {}, \"rhs_ms\": {}, \"integrator_overhead_vs_rhs\": {:.3}}}",
+        stats.accepted,
+        stats.rejected,
+        stats.rhs_evaluations,
+        wall * 1e3,
+        rhs * 1e3,
+        (wall - rhs) / rhs
+    );
+}
