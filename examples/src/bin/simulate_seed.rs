@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use sinew::integrate::{Options, dop853};
+use sinew::integrate::{Options, dop853_fixed};
 use sinew_examples::sphere_muscle::SphereMuscle;
 
 fn main() {
@@ -29,7 +29,7 @@ fn main() {
     for _ in 0..repeats {
         let mut drift: f64 = 0.0;
         let start = Instant::now();
-        let stats = dop853(
+        let stats = dop853_fixed(
             |_t, x: &[f64], xd: &mut [f64]| {
                 let x: &[f64; 4] = x.try_into().map_err(|_| sinew::Error::WrongLength)?;
                 xd.copy_from_slice(&SphereMuscle::rhs(0.0, x, &c)?);
@@ -50,14 +50,15 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     let (stats, drift) = last.expect("at least one run");
-    // The rhs alone, at the states the integrator visited: the integrator's
-    // own overhead is the rest of the wall time.
-    let mut visited: Vec<[f64; 4]> = Vec::new();
-    dop853(
+    // The integrator alone: replay the derivatives the real run computed,
+    // in order, so that it takes exactly the same steps with an rhs that
+    // costs a copy. The rest of the wall time is the rhs.
+    let mut recorded: Vec<[f64; 4]> = Vec::new();
+    dop853_fixed(
         |_t, x: &[f64], xd: &mut [f64]| {
-            let x: [f64; 4] = [x[0], x[1], x[2], x[3]];
-            visited.push(x);
-            xd.copy_from_slice(&SphereMuscle::rhs(0.0, &x, &c)?);
+            let d = SphereMuscle::rhs(0.0, &[x[0], x[1], x[2], x[3]], &c)?;
+            recorded.push(d);
+            xd.copy_from_slice(&d);
             Ok::<(), sinew::Error>(())
         },
         0.0,
@@ -67,26 +68,36 @@ fn main() {
         |_, _| {},
     )
     .expect("the seed integrates");
-    let mut rhs_times = Vec::with_capacity(repeats);
-    let mut sink = 0.0;
+    let mut replay_times = Vec::with_capacity(repeats);
     for _ in 0..repeats {
+        let mut next = 0;
         let start = Instant::now();
-        for x in &visited {
-            sink += SphereMuscle::rhs(0.0, std::hint::black_box(x), &c)
-                .expect("visited states are regular")[2];
-        }
-        rhs_times.push(start.elapsed().as_secs_f64());
+        dop853_fixed(
+            |_t, _x: &[f64], xd: &mut [f64]| {
+                xd.copy_from_slice(&recorded[next]);
+                next += 1;
+                Ok::<(), sinew::Error>(())
+            },
+            0.0,
+            &x0,
+            10.0,
+            &opts,
+            |_, _| {},
+        )
+        .expect("the replay integrates");
+        replay_times.push(start.elapsed().as_secs_f64());
     }
-    rhs_times.sort_by(f64::total_cmp);
-    std::hint::black_box(sink);
-    let (wall, rhs) = (times[times.len() / 2], rhs_times[rhs_times.len() / 2]);
+    replay_times.sort_by(f64::total_cmp);
+    let (wall, integrator) = (times[times.len() / 2], replay_times[replay_times.len() / 2]);
+    let rhs = wall - integrator;
     println!(
-        "{{\"path\": \"generated Rust + dop853\", \"rtol\": {tol:e}, \"steps\": {}, \"rejected\": {}, \"rhs_evaluations\": {}, \"energy_drift\": {drift:e}, \"wall_ms\": {}, \"rhs_ms\": {}, \"integrator_overhead_vs_rhs\": {:.3}}}",
+        "{{\"path\": \"generated Rust + dop853\", \"rtol\": {tol:e}, \"steps\": {}, \"rejected\": {}, \"rhs_evaluations\": {}, \"energy_drift\": {drift:e}, \"wall_ms\": {}, \"rhs_ms\": {}, \"integrator_ms\": {}, \"integrator_overhead_vs_rhs\": {:.3}}}",
         stats.accepted,
         stats.rejected,
         stats.rhs_evaluations,
         wall * 1e3,
         rhs * 1e3,
-        (wall - rhs) / rhs
+        integrator * 1e3,
+        integrator / rhs
     );
 }

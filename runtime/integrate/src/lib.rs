@@ -77,6 +77,30 @@ impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
 
 impl<E: fmt::Display + fmt::Debug> std::error::Error for IntegrateError<E> {}
 
+/// Storage for a state: `Vec<f64>` when the size is known at run time,
+/// `[f64; N]` when it is known at compile time (the loops then unroll).
+pub trait State:
+    Clone
+    + AsRef<[f64]>
+    + AsMut<[f64]>
+    + std::ops::Index<usize, Output = f64>
+    + std::ops::IndexMut<usize>
+{
+    fn zeros(n: usize) -> Self;
+}
+
+impl State for Vec<f64> {
+    fn zeros(n: usize) -> Self {
+        vec![0.0; n]
+    }
+}
+
+impl<const N: usize> State for [f64; N] {
+    fn zeros(_: usize) -> Self {
+        [0.0; N]
+    }
+}
+
 /// x > 0, and false for NaN.
 fn positive(x: f64) -> bool {
     x > 0.0
@@ -461,6 +485,39 @@ pub mod dop853_tableau;
 /// step control, and a 7th-order dense output (3 more stages per accepted
 /// step). The method of choice at tight tolerances.
 pub fn dop853<F, O, E>(
+    f: F,
+    t0: f64,
+    x0: &[f64],
+    t_end: f64,
+    opts: &Options,
+    observe: O,
+) -> Result<Stats, IntegrateError<E>>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    O: FnMut(&DenseStep, &[f64]),
+{
+    dop853_with::<Vec<f64>, F, O, E>(f, t0, x0, t_end, opts, observe)
+}
+
+/// [`dop853`] for a state size known at compile time: the stage loops run
+/// over `[f64; N]` and unroll, which matters for small models where the
+/// integrator's arithmetic is comparable to the rhs.
+pub fn dop853_fixed<const N: usize, F, O, E>(
+    f: F,
+    t0: f64,
+    x0: &[f64; N],
+    t_end: f64,
+    opts: &Options,
+    observe: O,
+) -> Result<Stats, IntegrateError<E>>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    O: FnMut(&DenseStep, &[f64]),
+{
+    dop853_with::<[f64; N], F, O, E>(f, t0, x0, t_end, opts, observe)
+}
+
+fn dop853_with<V: State, F, O, E>(
     mut f: F,
     t0: f64,
     x0: &[f64],
@@ -492,13 +549,14 @@ where
     }
     let n = x0.len();
     let mut stats = Stats::default();
-    let mut x = x0.to_vec();
-    let mut xnew = vec![0.0; n];
-    let mut tmp = vec![0.0; n];
+    let mut x = V::zeros(n);
+    x.as_mut().copy_from_slice(x0);
+    let mut xnew = V::zeros(n);
+    let mut tmp = V::zeros(n);
     // 12 stages, the derivative at the new point (13th), 3 dense-output stages.
-    let mut k: Vec<Vec<f64>> = vec![vec![0.0; n]; 16];
+    let mut k: Vec<V> = (0..16).map(|_| V::zeros(n)).collect();
     let mut dense = DenseStep::new(DenseKind::Dop853, t0, n);
-    call(&mut f, t0, &x, &mut k[0], &mut stats)?;
+    call(&mut f, t0, x.as_ref(), k[0].as_mut(), &mut stats)?;
     if t_end == t0 {
         return Ok(stats);
     }
@@ -507,13 +565,13 @@ where
         _ => initial_step(
             &mut f,
             t0,
-            &x,
-            &k[0].clone(),
+            x.as_ref(),
+            k[0].clone().as_ref(),
             t_end - t0,
             opts,
             &mut stats,
-            &mut tmp,
-            &mut xnew,
+            tmp.as_mut(),
+            xnew.as_mut(),
         )?,
     }
     .min(opts.max_step)
@@ -536,11 +594,11 @@ where
     let b_row = nonzero(&B);
     let (e3_row, e5_row) = (nonzero(&E3), nonzero(&E5));
     let d_rows: Vec<Vec<(usize, f64)>> = D.iter().map(|r| nonzero(r)).collect();
-    let stage = |s: usize, k: &[Vec<f64>], x: &[f64], h: f64, tmp: &mut [f64]| {
-        tmp.copy_from_slice(x);
+    let stage = |s: usize, k: &[V], x: &V, h: f64, tmp: &mut V| {
+        tmp.as_mut().copy_from_slice(x.as_ref());
         for &(r, a) in &a_rows[s] {
             let ha = h * a;
-            for (t, kr) in tmp.iter_mut().zip(&k[r]) {
+            for (t, kr) in tmp.as_mut().iter_mut().zip(k[r].as_ref()) {
                 *t += ha * kr;
             }
         }
@@ -561,16 +619,22 @@ where
         }
         for s in 1..12 {
             stage(s, &k, &x, h, &mut tmp);
-            call(&mut f, t + C[s] * h, &tmp, &mut k[s], &mut stats)?;
+            call(
+                &mut f,
+                t + C[s] * h,
+                tmp.as_ref(),
+                k[s].as_mut(),
+                &mut stats,
+            )?;
         }
-        xnew.copy_from_slice(&x);
+        xnew.as_mut().copy_from_slice(x.as_ref());
         for &(r, b) in &b_row {
             let hb = h * b;
-            for (y, kr) in xnew.iter_mut().zip(&k[r]) {
+            for (y, kr) in xnew.as_mut().iter_mut().zip(k[r].as_ref()) {
                 *y += hb * kr;
             }
         }
-        call(&mut f, t + h, &xnew, &mut k[12], &mut stats)?;
+        call(&mut f, t + h, xnew.as_ref(), k[12].as_mut(), &mut stats)?;
         // err = |h| · ‖e5‖² / sqrt(n (‖e5‖² + 0.01 ‖e3‖²)), in the scaled norm.
         let (mut e5, mut e3) = (0.0, 0.0);
         for j in 0..n {
@@ -603,7 +667,13 @@ where
             if opts.dense_output {
                 for s in 13..16 {
                     stage(s, &k, &x, h, &mut tmp);
-                    call(&mut f, t + C[s] * h, &tmp, &mut k[s], &mut stats)?;
+                    call(
+                        &mut f,
+                        t + C[s] * h,
+                        tmp.as_ref(),
+                        k[s].as_mut(),
+                        &mut stats,
+                    )?;
                 }
             }
             for j in 0..n {
@@ -623,10 +693,10 @@ where
             dense.t0 = t;
             dense.h = h;
             t = if last { t_end } else { t + h };
-            x.copy_from_slice(&xnew);
+            x.as_mut().copy_from_slice(xnew.as_ref());
             let (first, rest) = k.split_at_mut(1);
-            first[0].copy_from_slice(&rest[11]);
-            observe(&dense, &x);
+            first[0].as_mut().copy_from_slice(rest[11].as_ref());
+            observe(&dense, x.as_ref());
             if last {
                 return Ok(stats);
             }
@@ -844,6 +914,26 @@ mod tests {
         };
         let order = (err(0.4) / err(0.2)).log2();
         assert!((order - 8.0).abs() < 0.5, "order {order}");
+    }
+
+    #[test]
+    fn fixed_and_dynamic_sizes_take_the_same_steps() {
+        let o = Options {
+            rtol: 1e-9,
+            atol: 1e-9,
+            ..Options::default()
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let sa = dop853(oscillator, 0.0, &[1.0, 0.0], 5.0, &o, |d, x| {
+            a.push((d.t1(), x.to_vec()))
+        })
+        .unwrap();
+        let sb = dop853_fixed(oscillator, 0.0, &[1.0, 0.0], 5.0, &o, |d, x| {
+            b.push((d.t1(), x.to_vec()))
+        })
+        .unwrap();
+        assert_eq!(sa, sb);
+        assert_eq!(a, b);
     }
 
     #[test]
