@@ -119,6 +119,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     };
     let mut samples: Vec<(f64, Vec<f64>)> = vec![(0.0, x0.clone())];
     let started = Instant::now();
+    let mut progress = Progress::new(a.t_end, started);
     let stats = match a.method.as_str() {
         "dop853" | "dopri5" => {
             let opts = Options {
@@ -129,6 +130,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             let mut next = 1;
             let mut buf = vec![0.0; 2 * n];
             let sample = |step: &integrate::DenseStep, _: &[f64]| {
+                progress.update(step.t1());
                 while next <= n_out && grid(next) <= step.t1() + 1e-12 * a.t_end {
                     step.eval(grid(next), &mut buf);
                     samples.push((grid(next), buf.clone()));
@@ -146,6 +148,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             let h = a.dt_out / m;
             let mut count = 0usize;
             integrate::rk4(rhs, 0.0, &x0, a.t_end, h, |t, x| {
+                progress.update(t);
                 if count > 0 && (count % m as usize == 0 || t == a.t_end) {
                     samples.push((t, x.to_vec()));
                 }
@@ -172,6 +175,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         other => other.to_string(),
     })?;
     let wall = started.elapsed();
+    progress.finish();
 
     // Outputs and energy at every sample.
     let mut y = vec![0.0; program.ny];
@@ -238,6 +242,50 @@ impl std::fmt::Display for RhsError {
         match self.0 {
             sinew_codegen::optimize::CODE_SINGULAR => write!(f, "the mass matrix is singular"),
             _ => write!(f, "a value is not finite"),
+        }
+    }
+}
+
+/// A progress bar on stderr for runs longer than about a second, and only
+/// on a terminal (indicatif draws nothing when stderr is piped).
+struct Progress {
+    t_end: f64,
+    started: Instant,
+    bar: Option<indicatif::ProgressBar>,
+    checks: u32,
+}
+
+impl Progress {
+    fn new(t_end: f64, started: Instant) -> Progress {
+        Progress {
+            t_end,
+            started,
+            bar: None,
+            checks: 0,
+        }
+    }
+
+    fn update(&mut self, t: f64) {
+        // Look at the clock only every 64 steps: this runs in the hot loop.
+        self.checks = self.checks.wrapping_add(1);
+        if self.bar.is_none() && self.checks % 64 == 0 && self.started.elapsed().as_secs_f64() > 1.0
+        {
+            let bar = indicatif::ProgressBar::new(1000).with_elapsed(self.started.elapsed());
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{bar:40} t = {msg} s  {elapsed}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_position((1000.0 * t / self.t_end) as u64);
+            bar.set_message(format!("{t:.3}"));
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
         }
     }
 }
