@@ -173,6 +173,13 @@ fn simulate_writes_the_trajectory_and_a_summary() {
     assert_eq!(rows.len(), 1001);
     assert_eq!(rows[0][..5], [0.0, 1.2, 0.4, 0.5, -0.8]);
     assert_eq!(rows[1000][0], 10.0);
+    for plot in ["coordinates.svg", "energy_drift.svg", "output_L_tot.svg"] {
+        let svg = std::fs::read_to_string(dir.join(plot)).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains("<polyline"),
+            "{plot}"
+        );
+    }
     let _ = std::fs::remove_dir_all(dir);
 }
 

@@ -3,6 +3,7 @@
 
 mod emit;
 mod eval;
+mod plots;
 mod show;
 mod simulate;
 

@@ -217,10 +217,30 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         csv.push('\n');
     }
     std::fs::write(&path, csv).map_err(|e| format!("{}: {e}", path.display()))?;
+    let times: Vec<f64> = rows.iter().map(|r| r.0).collect();
+    let coords: Vec<super::plots::Curve<'_>> = qnames
+        .iter()
+        .enumerate()
+        .map(|(i, name)| super::plots::Curve {
+            name,
+            values: rows.iter().map(|r| r.1[i]).collect(),
+        })
+        .collect();
+    let outs: Vec<super::plots::Curve<'_>> = model
+        .outputs
+        .iter()
+        .enumerate()
+        .map(|(i, o)| super::plots::Curve {
+            name: &o.name,
+            values: rows.iter().map(|r| r.2[i]).collect(),
+        })
+        .collect();
+    let energy: Vec<f64> = rows.iter().map(|r| r.3).collect();
+    let plots = super::plots::all(&dir, &times, &coords, &energy, &outs)?;
     let mut stdout = std::io::stdout().lock();
     let _ = writeln!(
         stdout,
-        "{}: t = 0..{} s, {} steps ({} rejected), {} rhs evaluations, max relative energy drift {:.2e}, {:.1} ms; wrote {}",
+        "{}: t = 0..{} s, {} steps ({} rejected), {} rhs evaluations, max relative energy drift {:.2e}, {:.1} ms; wrote {} and {} plots",
         model.name,
         a.t_end,
         stats.accepted,
@@ -228,7 +248,8 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         stats.rhs_evaluations,
         drift,
         wall.as_secs_f64() * 1e3,
-        path.display()
+        path.display(),
+        plots.len()
     );
     Ok(())
 }

@@ -1,0 +1,139 @@
+//! SVG plots of a simulation: the coordinates over time, the relative energy
+//! drift, and each output. SVG needs no font library (text stays text).
+
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+/// One curve: a name and its values at the sample times.
+pub struct Curve<'a> {
+    pub name: &'a str,
+    pub values: Vec<f64>,
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+/// Draws `curves` against `t` into `path`, titled `title`.
+pub fn plot(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    t: &[f64],
+    curves: &[Curve<'_>],
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for c in curves {
+        for v in c.values.iter().filter(|v| v.is_finite()) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        (lo, hi) = (0.0, 1.0);
+    }
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        lo.abs().max(1e-300) * 0.05 + 1e-300
+    };
+    let (t0, t1) = (
+        t.first().copied().unwrap_or(0.0),
+        t.last().copied().unwrap_or(1.0),
+    );
+    let root = SVGBackend::new(path, (900, 450)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .build_cartesian_2d(t0..t1.max(t0 + f64::EPSILON), (lo - pad)..(hi + pad))
+        .map_err(|e| err(&e))?;
+    // Tiny or huge ranges (an energy drift) read only in scientific notation.
+    let scientific = hi.abs().max(lo.abs()) < 1e-2 || hi.abs().max(lo.abs()) >= 1e5;
+    let span = hi - lo;
+    let fmt = move |v: &f64| {
+        if v.abs() < 1e-9 * span {
+            "0".to_string()
+        } else if scientific {
+            format!("{v:.2e}")
+        } else {
+            format!("{v:.3}")
+        }
+    };
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc(y_label)
+        .y_label_formatter(&fmt)
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (i, c) in curves.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                t.iter().copied().zip(c.values.iter().copied()),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| err(&e))?
+            .label(c.name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    if curves.len() > 1 {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// The plots of one run; returns the files written.
+pub fn all(
+    dir: &Path,
+    t: &[f64],
+    coordinates: &[Curve<'_>],
+    energy: &[f64],
+    outputs: &[Curve<'_>],
+) -> Result<Vec<PathBuf>, String> {
+    let mut files = Vec::new();
+    let p = dir.join("coordinates.svg");
+    plot(&p, "generalized coordinates", "q", t, coordinates)?;
+    files.push(p);
+    let e0 = energy.first().copied().unwrap_or(0.0);
+    let drift: Vec<f64> = energy
+        .iter()
+        .map(|e| (e - e0) / e0.abs().max(f64::MIN_POSITIVE))
+        .collect();
+    let p = dir.join("energy_drift.svg");
+    plot(
+        &p,
+        "relative energy drift (E − E₀)/|E₀|",
+        "drift",
+        t,
+        &[Curve {
+            name: "energy",
+            values: drift,
+        }],
+    )?;
+    files.push(p);
+    for o in outputs {
+        let p = dir.join(format!("output_{}.svg", o.name));
+        plot(&p, o.name, o.name, t, std::slice::from_ref(o))?;
+        files.push(p);
+    }
+    Ok(files)
+}
