@@ -37,6 +37,20 @@ impl Default for Options {
     }
 }
 
+/// What an observer tells the integrator after a step: `()` means go on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    /// End the run after this step (an event was found, say).
+    Stop,
+}
+
+impl From<()> for Flow {
+    fn from(_: ()) -> Flow {
+        Flow::Continue
+    }
+}
+
 /// Counters of a run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
@@ -127,7 +141,7 @@ where
 /// Classic fourth-order Runge–Kutta with fixed step `h` from `t0` to `t_end`
 /// (the last step shortened to land on `t_end`). `observe(t, x)` sees the
 /// initial state and every step.
-pub fn rk4<F, O, E>(
+pub fn rk4<F, O, R, E>(
     mut f: F,
     t0: f64,
     x0: &[f64],
@@ -137,7 +151,8 @@ pub fn rk4<F, O, E>(
 ) -> Result<Stats, IntegrateError<E>>
 where
     F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
-    O: FnMut(f64, &[f64]),
+    O: FnMut(f64, &[f64]) -> R,
+    R: Into<Flow>,
 {
     if !positive(h) || !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
         return Err(IntegrateError::InvalidInput(
@@ -182,7 +197,9 @@ where
             t0 + (i + 1) as f64 * h
         };
         stats.accepted += 1;
-        observe(t, &x);
+        if observe(t, &x).into() == Flow::Stop {
+            return Ok(stats);
+        }
     }
     Ok(stats)
 }
@@ -285,6 +302,37 @@ impl DenseStep {
         self.t0 + self.h
     }
 
+    /// The first time in this step where `g(t, x(t))` changes sign, to
+    /// within `tol` in time, or `None`. `buf` holds a state. Bisection on
+    /// the dense output: robust, and ~40 evaluations reach 1e-12 on a unit step.
+    pub fn locate_sign_change<G>(&self, buf: &mut [f64], tol: f64, mut g: G) -> Option<f64>
+    where
+        G: FnMut(f64, &[f64]) -> f64,
+    {
+        let (mut a, mut b) = (self.t0, self.t1());
+        self.eval(a, buf);
+        let ga = g(a, buf);
+        self.eval(b, buf);
+        let gb = g(b, buf);
+        if ga == 0.0 {
+            return Some(a);
+        }
+        if !(ga.signum() != gb.signum() || gb == 0.0) || ga.is_nan() || gb.is_nan() {
+            return None;
+        }
+        let sa = ga.signum();
+        while b - a > tol.max(f64::EPSILON * b.abs()) {
+            let m = 0.5 * (a + b);
+            self.eval(m, buf);
+            let gm = g(m, buf);
+            if gm == 0.0 {
+                return Some(m);
+            }
+            if gm.signum() == sa { a = m } else { b = m }
+        }
+        Some(b)
+    }
+
     /// x(t) for t in [t0, t0 + h], written into `out`.
     pub fn eval(&self, t: f64, out: &mut [f64]) {
         let th = (t - self.t0) / self.h;
@@ -329,7 +377,7 @@ fn error_norm(err: &[f64], a: &[f64], b: &[f64], o: &Options) -> f64 {
 /// Adaptive Dormand–Prince 5(4) from `t0` to `t_end`. `observe` receives
 /// every accepted step as a [`DenseStep`], so callers sample the solution
 /// wherever they like (a fixed output grid, event location).
-pub fn dopri5<F, O, E>(
+pub fn dopri5<F, O, R, E>(
     mut f: F,
     t0: f64,
     x0: &[f64],
@@ -339,7 +387,8 @@ pub fn dopri5<F, O, E>(
 ) -> Result<Stats, IntegrateError<E>>
 where
     F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
-    O: FnMut(&DenseStep, &[f64]),
+    O: FnMut(&DenseStep, &[f64]) -> R,
+    R: Into<Flow>,
 {
     use dopri5_tableau::{A, B, B_HAT, C, D};
     if !positive(opts.rtol)
@@ -460,8 +509,7 @@ where
             x.copy_from_slice(&xnew);
             let (first, rest) = k.split_at_mut(1);
             first[0].copy_from_slice(&rest[5]);
-            observe(&dense, &x);
-            if last {
+            if observe(&dense, &x).into() == Flow::Stop || last {
                 return Ok(stats);
             }
             if last_rejected {
@@ -484,7 +532,7 @@ pub mod dop853_tableau;
 /// error estimate combining the 5th- and 3rd-order embedded solutions, PI
 /// step control, and a 7th-order dense output (3 more stages per accepted
 /// step). The method of choice at tight tolerances.
-pub fn dop853<F, O, E>(
+pub fn dop853<F, O, R, E>(
     f: F,
     t0: f64,
     x0: &[f64],
@@ -494,15 +542,16 @@ pub fn dop853<F, O, E>(
 ) -> Result<Stats, IntegrateError<E>>
 where
     F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
-    O: FnMut(&DenseStep, &[f64]),
+    O: FnMut(&DenseStep, &[f64]) -> R,
+    R: Into<Flow>,
 {
-    dop853_with::<Vec<f64>, F, O, E>(f, t0, x0, t_end, opts, observe)
+    dop853_with::<Vec<f64>, F, O, R, E>(f, t0, x0, t_end, opts, observe)
 }
 
 /// [`dop853`] for a state size known at compile time: the stage loops run
 /// over `[f64; N]` and unroll, which matters for small models where the
 /// integrator's arithmetic is comparable to the rhs.
-pub fn dop853_fixed<const N: usize, F, O, E>(
+pub fn dop853_fixed<const N: usize, F, O, R, E>(
     f: F,
     t0: f64,
     x0: &[f64; N],
@@ -512,12 +561,13 @@ pub fn dop853_fixed<const N: usize, F, O, E>(
 ) -> Result<Stats, IntegrateError<E>>
 where
     F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
-    O: FnMut(&DenseStep, &[f64]),
+    O: FnMut(&DenseStep, &[f64]) -> R,
+    R: Into<Flow>,
 {
-    dop853_with::<[f64; N], F, O, E>(f, t0, x0, t_end, opts, observe)
+    dop853_with::<[f64; N], F, O, R, E>(f, t0, x0, t_end, opts, observe)
 }
 
-fn dop853_with<V: State, F, O, E>(
+fn dop853_with<V: State, F, O, R, E>(
     mut f: F,
     t0: f64,
     x0: &[f64],
@@ -527,7 +577,8 @@ fn dop853_with<V: State, F, O, E>(
 ) -> Result<Stats, IntegrateError<E>>
 where
     F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
-    O: FnMut(&DenseStep, &[f64]),
+    O: FnMut(&DenseStep, &[f64]) -> R,
+    R: Into<Flow>,
 {
     use dop853_tableau::{A, B, C, D, E3, E5};
     if !positive(opts.rtol)
@@ -696,8 +747,7 @@ where
             x.as_mut().copy_from_slice(xnew.as_ref());
             let (first, rest) = k.split_at_mut(1);
             first[0].as_mut().copy_from_slice(rest[11].as_ref());
-            observe(&dense, x.as_ref());
-            if last {
+            if observe(&dense, x.as_ref()).into() == Flow::Stop || last {
                 return Ok(stats);
             }
             if last_rejected {
@@ -956,6 +1006,33 @@ mod tests {
         })
         .unwrap();
         assert!(worst < 1e-10, "dense output error {worst}");
+    }
+
+    #[test]
+    fn an_event_is_located_to_1e_12_and_can_stop_the_run() {
+        // x = cos t crosses zero first at π/2.
+        let o = Options {
+            rtol: 1e-12,
+            atol: 1e-12,
+            ..Options::default()
+        };
+        let mut found = None;
+        let mut buf = [0.0; 2];
+        let mut last_t = 0.0;
+        dop853(oscillator, 0.0, &[1.0, 0.0], 10.0, &o, |d, _| {
+            last_t = d.t1();
+            match d.locate_sign_change(&mut buf, 1e-13, |_, x| x[0]) {
+                Some(t) => {
+                    found = Some(t);
+                    Flow::Stop
+                }
+                None => Flow::Continue,
+            }
+        })
+        .unwrap();
+        let t = found.expect("an event");
+        assert!((t - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{t}");
+        assert!(last_t < 3.0, "the run stopped at the event's step");
     }
 
     #[test]
