@@ -108,16 +108,8 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             .map_err(RhsError)
     };
 
-    // Samples on the output grid: t, then x.
-    let n_out = (a.t_end / a.dt_out).round() as usize;
-    let grid = |k: usize| {
-        if k == n_out {
-            a.t_end
-        } else {
-            k as f64 * a.dt_out
-        }
-    };
-    let mut samples: Vec<(f64, Vec<f64>)> = vec![(0.0, x0.clone())];
+    // Samples on the output grid, from the dense output.
+    let mut traj = integrate::Trajectory::new(&x0, a.dt_out, a.t_end);
     let started = Instant::now();
     let mut progress = Progress::new(a.t_end, started);
     let stats = match a.method.as_str() {
@@ -127,15 +119,9 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 atol: a.atol,
                 ..Options::default()
             };
-            let mut next = 1;
-            let mut buf = vec![0.0; 2 * n];
             let sample = |step: &integrate::DenseStep, _: &[f64]| {
                 progress.update(step.t1());
-                while next <= n_out && grid(next) <= step.t1() + 1e-12 * a.t_end {
-                    step.eval(grid(next), &mut buf);
-                    samples.push((grid(next), buf.clone()));
-                    next += 1;
-                }
+                traj.sample(step)
             };
             if a.method == "dop853" {
                 integrate::dop853(rhs, 0.0, &x0, a.t_end, &opts, sample)
@@ -146,13 +132,9 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         "rk4" => {
             let m = (a.dt_out / 1e-3).round().max(1.0);
             let h = a.dt_out / m;
-            let mut count = 0usize;
             integrate::rk4(rhs, 0.0, &x0, a.t_end, h, |t, x| {
                 progress.update(t);
-                if count > 0 && (count % m as usize == 0 || t == a.t_end) {
-                    samples.push((t, x.to_vec()));
-                }
-                count += 1;
+                traj.record(t, x);
             })
         }
         other => {
@@ -180,18 +162,17 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     // Outputs and energy at every sample.
     let mut y = vec![0.0; program.ny];
     let mut e = [0.0];
-    let mut rows = Vec::with_capacity(samples.len());
-    let mut e0 = None;
-    let mut drift: f64 = 0.0;
-    for (t, x) in &samples {
+    let mut outputs: Vec<Vec<f64>> = Vec::with_capacity(traj.len());
+    let mut energy: Vec<f64> = Vec::with_capacity(traj.len());
+    for (t, x) in traj.t.iter().zip(&traj.x) {
         tape.run(Kind::Outputs, &x[..n], &x[n..], &c, &[], &mut y, &mut regs)
             .map_err(|_| format!("an output is not finite at t = {t}"))?;
         tape.run(Kind::Energy, &x[..n], &x[n..], &c, &[], &mut e, &mut regs)
-            .map_err(|_| "energy failed".to_string())?;
-        let e0v = *e0.get_or_insert(e[0]);
-        drift = drift.max((e[0] - e0v).abs() / e0v.abs().max(f64::MIN_POSITIVE));
-        rows.push((*t, x.clone(), y.clone(), e[0]));
+            .map_err(|_| format!("the energy is not finite at t = {t}"))?;
+        outputs.push(y.clone());
+        energy.push(e[0]);
     }
+    let drift = integrate::energy_drift(&energy);
 
     let dir = a
         .out
@@ -200,30 +181,25 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         .unwrap_or_else(|| PathBuf::from("sinew-out").join(&model.name));
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join("trajectory.csv");
-    let mut csv = String::new();
-    let mut header = vec!["t".to_string()];
-    header.extend(qnames.iter().cloned());
-    header.extend(qnames.iter().map(|q| format!("{q}_dot")));
-    header.extend(model.outputs.iter().map(|o| o.name.clone()));
-    header.push("energy".into());
-    csv.push_str(&header.join(","));
-    csv.push('\n');
-    for (t, x, y, e) in &rows {
-        let mut line = vec![format!("{t:?}")];
-        line.extend(x.iter().map(|v| format!("{v:?}")));
-        line.extend(y.iter().map(|v| format!("{v:?}")));
-        line.push(format!("{e:?}"));
-        csv.push_str(&line.join(","));
-        csv.push('\n');
-    }
+    let speed_names: Vec<String> = qnames.iter().map(|q| format!("{q}_dot")).collect();
+    let mut names: Vec<&str> = qnames.iter().map(String::as_str).collect();
+    names.extend(speed_names.iter().map(String::as_str));
+    let mut extra_names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
+    extra_names.push("energy");
+    let mut csv = Vec::new();
+    traj.write_csv(&mut csv, &names, &extra_names, |k| {
+        let mut v = outputs[k].clone();
+        v.push(energy[k]);
+        v
+    })
+    .map_err(|e| format!("{}: {e}", path.display()))?;
     std::fs::write(&path, csv).map_err(|e| format!("{}: {e}", path.display()))?;
-    let times: Vec<f64> = rows.iter().map(|r| r.0).collect();
     let coords: Vec<super::plots::Curve<'_>> = qnames
         .iter()
         .enumerate()
         .map(|(i, name)| super::plots::Curve {
             name,
-            values: rows.iter().map(|r| r.1[i]).collect(),
+            values: traj.x.iter().map(|x| x[i]).collect(),
         })
         .collect();
     let outs: Vec<super::plots::Curve<'_>> = model
@@ -232,11 +208,10 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         .enumerate()
         .map(|(i, o)| super::plots::Curve {
             name: &o.name,
-            values: rows.iter().map(|r| r.2[i]).collect(),
+            values: outputs.iter().map(|y| y[i]).collect(),
         })
         .collect();
-    let energy: Vec<f64> = rows.iter().map(|r| r.3).collect();
-    let plots = super::plots::all(&dir, &times, &coords, &energy, &outs)?;
+    let plots = super::plots::all(&dir, &traj.t, &coords, &energy, &outs)?;
     let mut stdout = std::io::stdout().lock();
     let _ = writeln!(
         stdout,

@@ -9,6 +9,10 @@
 
 use std::fmt;
 
+mod trajectory;
+
+pub use trajectory::{Trajectory, energy_drift};
+
 /// Tolerances and limits of an adaptive run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Options {
