@@ -14,10 +14,13 @@ mod trajectory;
 pub use trajectory::{Trajectory, energy_drift};
 
 /// Tolerances and limits of an adaptive run.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Options {
     pub rtol: f64,
     pub atol: f64,
+    /// Absolute tolerances per component, overriding `atol` when given (its
+    /// length must be the state's).
+    pub atol_each: Option<Vec<f64>>,
     /// Initial step; estimated from the problem when `None`.
     pub first_step: Option<f64>,
     pub max_step: f64,
@@ -33,6 +36,7 @@ impl Default for Options {
         Options {
             rtol: 1e-10,
             atol: 1e-10,
+            atol_each: None,
             first_step: None,
             max_step: f64::INFINITY,
             max_steps: 1_000_000,
@@ -364,14 +368,40 @@ impl DenseStep {
     }
 }
 
-/// Weighted RMS norm with the scale atol + rtol·max(|a|, |b|).
+impl Options {
+    /// The absolute tolerance of component `j`.
+    #[inline]
+    fn atol(&self, j: usize) -> f64 {
+        match &self.atol_each {
+            Some(v) => v[j],
+            None => self.atol,
+        }
+    }
+
+    /// Checks the tolerances against a state of `n` components.
+    fn check(&self, n: usize) -> Result<(), &'static str> {
+        if !positive(self.rtol) || self.atol.is_nan() || self.atol < 0.0 || !positive(self.max_step)
+        {
+            return Err("the integrator needs rtol > 0, atol ≥ 0 and max_step > 0");
+        }
+        if let Some(v) = &self.atol_each
+            && (v.len() != n || v.iter().any(|a| a.is_nan() || *a < 0.0))
+        {
+            return Err("atol_each needs one tolerance ≥ 0 per state component");
+        }
+        Ok(())
+    }
+}
+
+/// Weighted RMS norm with the scale atol_j + rtol·max(|a_j|, |b_j|).
 fn error_norm(err: &[f64], a: &[f64], b: &[f64], o: &Options) -> f64 {
     let n = err.len().max(1) as f64;
     let s: f64 = err
         .iter()
         .zip(a.iter().zip(b))
-        .map(|(e, (x, y))| {
-            let sk = o.atol + o.rtol * x.abs().max(y.abs());
+        .enumerate()
+        .map(|(j, (e, (x, y)))| {
+            let sk = o.atol(j) + o.rtol * x.abs().max(y.abs());
             (e / sk) * (e / sk)
         })
         .sum();
@@ -395,16 +425,10 @@ where
     R: Into<Flow>,
 {
     use dopri5_tableau::{A, B, B_HAT, C, D};
-    if !positive(opts.rtol)
-        || opts.atol.is_nan()
-        || opts.atol < 0.0
-        || !positive(opts.max_step)
-        || !t0.is_finite()
-        || !t_end.is_finite()
-        || t_end < t0
-    {
+    opts.check(x0.len()).map_err(IntegrateError::InvalidInput)?;
+    if !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
         return Err(IntegrateError::InvalidInput(
-            "dopri5 needs rtol > 0, atol ≥ 0, max_step > 0 and t0 ≤ t_end",
+            "dopri5 needs finite t0 ≤ t_end",
         ));
     }
     if x0.iter().any(|v| !v.is_finite()) {
@@ -585,16 +609,10 @@ where
     R: Into<Flow>,
 {
     use dop853_tableau::{A, B, C, D, E3, E5};
-    if !positive(opts.rtol)
-        || opts.atol.is_nan()
-        || opts.atol < 0.0
-        || !positive(opts.max_step)
-        || !t0.is_finite()
-        || !t_end.is_finite()
-        || t_end < t0
-    {
+    opts.check(x0.len()).map_err(IntegrateError::InvalidInput)?;
+    if !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
         return Err(IntegrateError::InvalidInput(
-            "dop853 needs rtol > 0, atol ≥ 0, max_step > 0 and t0 ≤ t_end",
+            "dop853 needs finite t0 ≤ t_end",
         ));
     }
     if x0.iter().any(|v| !v.is_finite()) {
@@ -693,7 +711,7 @@ where
         // err = |h| · ‖e5‖² / sqrt(n (‖e5‖² + 0.01 ‖e3‖²)), in the scaled norm.
         let (mut e5, mut e3) = (0.0, 0.0);
         for j in 0..n {
-            let sk = opts.atol + opts.rtol * x[j].abs().max(xnew[j].abs());
+            let sk = opts.atol(j) + opts.rtol * x[j].abs().max(xnew[j].abs());
             let a5: f64 = e5_row.iter().map(|&(r, c)| c * k[r][j]).sum();
             let a3: f64 = e3_row.iter().map(|&(r, c)| c * k[r][j]).sum();
             e5 += (a5 / sk) * (a5 / sk);
@@ -788,7 +806,8 @@ where
     let norm = |v: &[f64]| -> f64 {
         (v.iter()
             .zip(x0)
-            .map(|(a, x)| (a / (o.atol + o.rtol * x.abs())).powi(2))
+            .enumerate()
+            .map(|(j, (a, x))| (a / (o.atol(j) + o.rtol * x.abs())).powi(2))
             .sum::<f64>()
             / n)
             .sqrt()
@@ -1037,6 +1056,33 @@ mod tests {
         let t = found.expect("an event");
         assert!((t - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{t}");
         assert!(last_t < 3.0, "the run stopped at the event's step");
+    }
+
+    #[test]
+    fn per_component_tolerances_are_used_and_checked() {
+        let loose = Options {
+            rtol: 1e-13,
+            atol: 1e-6,
+            ..Options::default()
+        };
+        let mixed = Options {
+            atol_each: Some(vec![1e-12, 1e-6]),
+            ..loose.clone()
+        };
+        let steps = |o: &Options| {
+            dop853(oscillator, 0.0, &[1.0, 0.0], 10.0, o, |_, _| {})
+                .unwrap()
+                .accepted
+        };
+        assert!(steps(&mixed) > steps(&loose));
+        let wrong = Options {
+            atol_each: Some(vec![1e-9]),
+            ..loose
+        };
+        assert!(matches!(
+            dopri5(oscillator, 0.0, &[1.0, 0.0], 1.0, &wrong, |_, _| {}),
+            Err(IntegrateError::InvalidInput(_))
+        ));
     }
 
     #[test]
