@@ -343,3 +343,51 @@ fn the_tape_computes_what_the_generated_rust_computes() {
         );
     }
 }
+
+#[test]
+fn every_language_function_agrees_between_tape_and_generated_rust() {
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    use sinew_codegen::optimize::{Kind, Program};
+    use sinew_examples::kitchen_sink::KitchenSink;
+    let path = format!("{}/models/kitchen_sink.rs", env!("CARGO_MANIFEST_DIR"));
+    let model = sinew_codegen::parse_model_file(path).unwrap();
+    let program = Program::build(&model);
+    let tape = Tape::new(&program);
+    let mut regs = Registers::default();
+    let mut c = vec![0.0; program.nc];
+    tape.run(
+        Kind::Prepare,
+        &[],
+        &[],
+        &[],
+        &KitchenSink::DEFAULTS,
+        &mut c,
+        &mut regs,
+    )
+    .unwrap();
+    let cr = KitchenSink::prepare(&KitchenSink::DEFAULTS);
+    for (i, x) in [
+        [0.3, 0.5, 0.1, 0.0],
+        [-0.7, 0.1, 1.0, -0.5],
+        [1.2, 0.9, -0.3, 0.4],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let mut xd = [0.0; 4];
+        tape.run(Kind::Rhs, &x[..2], &x[2..], &c, &[], &mut xd, &mut regs)
+            .unwrap();
+        assert_eq!(xd, KitchenSink::rhs(0.0, x, &cr).unwrap(), "state {i}");
+        // And against the model's own evaluator (the DAG, not the program).
+        let e = model
+            .evaluate(&KitchenSink::DEFAULTS, &x[..2], &x[2..])
+            .unwrap();
+        for (a, b) in xd[2..].iter().zip(&e.qdd) {
+            assert!(close(*a, *b, 1e-12), "state {i}: {a} vs {b}");
+        }
+        let mut y = [0.0; 2];
+        tape.run(Kind::Outputs, &x[..2], &x[2..], &c, &[], &mut y, &mut regs)
+            .unwrap();
+        assert_eq!(y, KitchenSink::outputs(x, &cr).unwrap());
+    }
+}

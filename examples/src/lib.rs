@@ -77,6 +77,11 @@ pub mod rigid_body_3d {
     include!(concat!(env!("OUT_DIR"), "/rigid_body_3d.rs"));
 }
 
+/// Every function of the model language in one model (compiled and linted).
+pub mod kitchen_sink {
+    include!(concat!(env!("OUT_DIR"), "/kitchen_sink.rs"));
+}
+
 /// A mass on a spring, with no parameters and no outputs.
 pub mod spring {
     include!(concat!(env!("OUT_DIR"), "/spring.rs"));
