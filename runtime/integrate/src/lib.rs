@@ -212,6 +212,59 @@ where
     Ok(stats)
 }
 
+/// Hairer's PI step-size controller, shared by the adaptive methods:
+/// h_new = h · clamp(safe · err^(−expo1) · err_old^β, 1/facc1, 1/facc2).
+struct StepControl {
+    safe: f64,
+    facc1: f64,
+    facc2: f64,
+    beta: f64,
+    expo1: f64,
+    facold: f64,
+    last_rejected: bool,
+}
+
+impl StepControl {
+    /// `fac1`, `fac2` bound the step ratio (h_new/h ∈ [fac1, fac2]).
+    fn new(expo1: f64, beta: f64, fac1: f64, fac2: f64) -> StepControl {
+        StepControl {
+            safe: 0.9,
+            facc1: 1.0 / fac1,
+            facc2: 1.0 / fac2,
+            beta,
+            expo1,
+            facold: 1e-4,
+            last_rejected: false,
+        }
+    }
+
+    /// A step whose error could not be computed: shrink hard.
+    fn failed(&mut self, h: f64) -> f64 {
+        self.last_rejected = true;
+        0.1 * h
+    }
+
+    /// `Ok(next h)` when a step of size `h` with scaled error `e` is
+    /// accepted, `Err(retry h)` when it is rejected.
+    fn decide(&mut self, e: f64, h: f64) -> Result<f64, f64> {
+        let fac11 = e.powf(self.expo1);
+        if e <= 1.0 {
+            let fac =
+                (fac11 / self.facold.powf(self.beta) / self.safe).clamp(self.facc2, self.facc1);
+            self.facold = e.max(1e-4);
+            let mut hnew = h / fac;
+            if self.last_rejected {
+                hnew = hnew.min(h);
+            }
+            self.last_rejected = false;
+            Ok(hnew)
+        } else {
+            self.last_rejected = true;
+            Err(h / self.facc1.min(fac11 / self.safe))
+        }
+    }
+}
+
 /// The Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*).
 pub mod dopri5_tableau {
     pub const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
@@ -464,10 +517,8 @@ where
     }
     .min(opts.max_step)
     .min(t_end - t0);
-    let (safe, facc1, facc2, beta) = (0.9, 1.0 / 0.2, 1.0 / 10.0, 0.04);
-    let expo1 = 0.2 - beta * 0.75;
-    let mut facold: f64 = 1e-4;
-    let mut last_rejected = false;
+    // Hairer's DOPRI5 defaults: β = 0.04, step ratio in [0.2, 10].
+    let mut ctl = StepControl::new(0.2 - 0.04 * 0.75, 0.04, 0.2, 10.0);
     let mut t = t0;
     loop {
         if stats.accepted + stats.rejected >= opts.max_steps {
@@ -505,52 +556,43 @@ where
         }
         let e = error_norm(&err, &x, &xnew, opts);
         if !e.is_finite() {
-            // Treat as a failed step: shrink hard.
-            h *= 0.1;
+            h = ctl.failed(h);
             stats.rejected += 1;
-            last_rejected = true;
             continue;
         }
-        let fac11 = e.powf(expo1);
-        let fac = (fac11 / facold.powf(beta) / safe).clamp(facc2, facc1);
-        let mut hnew = h / fac;
-        if e <= 1.0 {
-            facold = e.max(1e-4);
-            stats.accepted += 1;
-            // Dense output from the accepted step.
-            for j in 0..n {
-                let ydiff = xnew[j] - x[j];
-                let bspl = h * k[0][j] - ydiff;
-                dense.r[0][j] = x[j];
-                dense.r[1][j] = ydiff;
-                dense.r[2][j] = bspl;
-                dense.r[3][j] = ydiff - h * k[6][j] - bspl;
-                let mut acc = 0.0;
-                for r in 0..7 {
-                    acc += D[r] * k[r][j];
-                }
-                dense.r[4][j] = h * acc;
+        let hnew = match ctl.decide(e, h) {
+            Ok(hnew) => hnew,
+            Err(retry) => {
+                stats.rejected += 1;
+                h = retry;
+                continue;
             }
-            dense.t0 = t;
-            dense.h = h;
-            t = if last { t_end } else { t + h };
-            x.copy_from_slice(&xnew);
-            let (first, rest) = k.split_at_mut(1);
-            first[0].copy_from_slice(&rest[5]);
-            if observe(&dense, &x).into() == Flow::Stop || last {
-                return Ok(stats);
+        };
+        stats.accepted += 1;
+        // Dense output from the accepted step.
+        for j in 0..n {
+            let ydiff = xnew[j] - x[j];
+            let bspl = h * k[0][j] - ydiff;
+            dense.r[0][j] = x[j];
+            dense.r[1][j] = ydiff;
+            dense.r[2][j] = bspl;
+            dense.r[3][j] = ydiff - h * k[6][j] - bspl;
+            let mut acc = 0.0;
+            for r in 0..7 {
+                acc += D[r] * k[r][j];
             }
-            if last_rejected {
-                hnew = hnew.min(h);
-            }
-            last_rejected = false;
-            h = hnew.min(opts.max_step);
-        } else {
-            hnew = h / facc1.min(fac11 / safe);
-            stats.rejected += 1;
-            last_rejected = true;
-            h = hnew;
+            dense.r[4][j] = h * acc;
         }
+        dense.t0 = t;
+        dense.h = h;
+        t = if last { t_end } else { t + h };
+        x.copy_from_slice(&xnew);
+        let (first, rest) = k.split_at_mut(1);
+        first[0].copy_from_slice(&rest[5]);
+        if observe(&dense, &x).into() == Flow::Stop || last {
+            return Ok(stats);
+        }
+        h = hnew.min(opts.max_step);
     }
 }
 
@@ -649,11 +691,8 @@ where
     }
     .min(opts.max_step)
     .min(t_end - t0);
-    // Hairer's DOP853 defaults, with a small β for PI control.
-    let (safe, facc1, facc2, beta) = (0.9, 1.0 / 0.333, 1.0 / 6.0, 0.04);
-    let expo1 = 1.0 / 8.0 - beta * 0.2;
-    let mut facold: f64 = 1e-4;
-    let mut last_rejected = false;
+    // Hairer's DOP853 step ratio bounds [0.333, 6], with β = 0.04 for PI control.
+    let mut ctl = StepControl::new(1.0 / 8.0 - 0.04 * 0.2, 0.04, 0.333, 6.0);
     let mut t = t0;
     // The tableau's nonzero entries, once: most of A, B and D are zeros.
     let nonzero = |row: &[f64]| -> Vec<(usize, f64)> {
@@ -724,65 +763,57 @@ where
             0.0
         };
         if !e.is_finite() {
-            h *= 0.1;
+            h = ctl.failed(h);
             stats.rejected += 1;
-            last_rejected = true;
             continue;
         }
-        let fac11 = e.powf(expo1);
-        let fac = (fac11 / facold.powf(beta) / safe).clamp(facc2, facc1);
-        let mut hnew = h / fac;
-        if e <= 1.0 {
-            facold = e.max(1e-4);
-            stats.accepted += 1;
-            // The three extra stages and the 7th-order interpolant, or the
-            // cubic Hermite one (F₄.. zero) when dense output is off.
-            if opts.dense_output {
-                for s in 13..16 {
-                    stage(s, &k, &x, h, &mut tmp);
-                    call(
-                        &mut f,
-                        t + C[s] * h,
-                        tmp.as_ref(),
-                        k[s].as_mut(),
-                        &mut stats,
-                    )?;
-                }
+        let hnew = match ctl.decide(e, h) {
+            Ok(hnew) => hnew,
+            Err(retry) => {
+                stats.rejected += 1;
+                h = retry;
+                continue;
             }
-            for j in 0..n {
-                let dy = xnew[j] - x[j];
-                dense.r[0][j] = x[j];
-                dense.r[1][j] = dy;
-                dense.r[2][j] = h * k[0][j] - dy;
-                dense.r[3][j] = 2.0 * dy - h * (k[12][j] + k[0][j]);
-                for (m, drow) in d_rows.iter().enumerate() {
-                    dense.r[4 + m][j] = if opts.dense_output {
-                        h * drow.iter().map(|&(r, c)| c * k[r][j]).sum::<f64>()
-                    } else {
-                        0.0
-                    };
-                }
+        };
+        stats.accepted += 1;
+        // The three extra stages and the 7th-order interpolant, or the
+        // cubic Hermite one (F₄.. zero) when dense output is off.
+        if opts.dense_output {
+            for s in 13..16 {
+                stage(s, &k, &x, h, &mut tmp);
+                call(
+                    &mut f,
+                    t + C[s] * h,
+                    tmp.as_ref(),
+                    k[s].as_mut(),
+                    &mut stats,
+                )?;
             }
-            dense.t0 = t;
-            dense.h = h;
-            t = if last { t_end } else { t + h };
-            x.as_mut().copy_from_slice(xnew.as_ref());
-            let (first, rest) = k.split_at_mut(1);
-            first[0].as_mut().copy_from_slice(rest[11].as_ref());
-            if observe(&dense, x.as_ref()).into() == Flow::Stop || last {
-                return Ok(stats);
-            }
-            if last_rejected {
-                hnew = hnew.min(h);
-            }
-            last_rejected = false;
-            h = hnew.min(opts.max_step);
-        } else {
-            hnew = h / facc1.min(fac11 / safe);
-            stats.rejected += 1;
-            last_rejected = true;
-            h = hnew;
         }
+        for j in 0..n {
+            let dy = xnew[j] - x[j];
+            dense.r[0][j] = x[j];
+            dense.r[1][j] = dy;
+            dense.r[2][j] = h * k[0][j] - dy;
+            dense.r[3][j] = 2.0 * dy - h * (k[12][j] + k[0][j]);
+            for (m, drow) in d_rows.iter().enumerate() {
+                dense.r[4 + m][j] = if opts.dense_output {
+                    h * drow.iter().map(|&(r, c)| c * k[r][j]).sum::<f64>()
+                } else {
+                    0.0
+                };
+            }
+        }
+        dense.t0 = t;
+        dense.h = h;
+        t = if last { t_end } else { t + h };
+        x.as_mut().copy_from_slice(xnew.as_ref());
+        let (first, rest) = k.split_at_mut(1);
+        first[0].as_mut().copy_from_slice(rest[11].as_ref());
+        if observe(&dense, x.as_ref()).into() == Flow::Stop || last {
+            return Ok(stats);
+        }
+        h = hnew.min(opts.max_step);
     }
 }
 
