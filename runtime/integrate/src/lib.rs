@@ -918,25 +918,30 @@ mod tests {
         assert!((order - 4.0).abs() < 0.1, "order {order}");
     }
 
+    /// |x(t_end) − cos(t_end)| with fixed steps h: tolerances so loose
+    /// that every step is accepted, so the error shows the method's order.
+    fn fixed_step_error(dop853_method: bool, h: f64, t_end: f64) -> f64 {
+        let o = Options {
+            rtol: 1e3,
+            atol: 1e3,
+            first_step: Some(h),
+            max_step: h,
+            ..Options::default()
+        };
+        let mut last = vec![0.0; 2];
+        let keep = |_: &DenseStep, x: &[f64]| last = x.to_vec();
+        if dop853_method {
+            dop853(oscillator, 0.0, &[1.0, 0.0], t_end, &o, keep).unwrap();
+        } else {
+            dopri5(oscillator, 0.0, &[1.0, 0.0], t_end, &o, keep).unwrap();
+        }
+        (last[0] - t_end.cos()).abs()
+    }
+
     #[test]
     fn dopri5_converges_with_order_five() {
-        // Fixed steps (tolerances so loose that every step is accepted).
-        let err = |h: f64| {
-            let o = Options {
-                rtol: 1e3,
-                atol: 1e3,
-                first_step: Some(h),
-                max_step: h,
-                ..Options::default()
-            };
-            let mut last = vec![0.0; 2];
-            dopri5(oscillator, 0.0, &[1.0, 0.0], 2.0, &o, |_, x| {
-                last = x.to_vec()
-            })
-            .unwrap();
-            (last[0] - 2.0f64.cos()).abs()
-        };
-        let order = (err(0.04) / err(0.02)).log2();
+        let order =
+            (fixed_step_error(false, 0.04, 2.0) / fixed_step_error(false, 0.02, 2.0)).log2();
         assert!((order - 5.0).abs() < 0.2, "order {order}");
     }
 
@@ -1001,22 +1006,7 @@ mod tests {
 
     #[test]
     fn dop853_converges_with_order_eight() {
-        let err = |h: f64| {
-            let o = Options {
-                rtol: 1e3,
-                atol: 1e3,
-                first_step: Some(h),
-                max_step: h,
-                ..Options::default()
-            };
-            let mut last = vec![0.0; 2];
-            dop853(oscillator, 0.0, &[1.0, 0.0], 4.0, &o, |_, x| {
-                last = x.to_vec()
-            })
-            .unwrap();
-            (last[0] - 4.0f64.cos()).abs()
-        };
-        let order = (err(0.4) / err(0.2)).log2();
+        let order = (fixed_step_error(true, 0.4, 4.0) / fixed_step_error(true, 0.2, 4.0)).log2();
         assert!((order - 8.0).abs() < 0.5, "order {order}");
     }
 
