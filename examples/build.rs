@@ -12,5 +12,13 @@ fn main() -> Result<(), sinew_codegen::Error> {
         .rust(true)
         .c(true)
         .compile_c(true)
-        .compile(&models)
+        .compile(&models)?;
+    // The seed once more with libm's sin and cos, to measure the kernel.
+    let out = std::path::PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
+    sinew_codegen::Builder::new()
+        .rust(true)
+        .manifest(false)
+        .trig(sinew_codegen::trig::Trig::Libm)
+        .out_dir(out.join("libm"))
+        .compile(&["models/sphere_muscle.rs"])
 }

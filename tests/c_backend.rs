@@ -136,3 +136,134 @@ fn a_model_without_outputs_or_constants_compiles() {
         "fn bare() {\n    let x = coordinate(1.0, 0.0);\n    kinetic_energy(x.dt().powi(2) / 2);\n    potential_energy(2 * x.powi(2));\n}\n",
     );
 }
+
+/// Arguments spread over every branch of the kernel: tiny, reduced, near
+/// multiples of π/2, beyond the reduction limit, and not finite.
+fn kernel_arguments() -> Vec<f64> {
+    let mut xs = vec![0.0, -0.0, 1e-300, 2e-8, -2e-8, 823549.0, 823549.5, -3e7];
+    xs.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+    let mut s = 7u64;
+    for i in 0..6000 {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let u = (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+        let range = [1.0, 4.0, 50.0, 1e4, 8e5, 1e7][i % 6];
+        xs.push(u * range);
+    }
+    for k in 1..500 {
+        let x = k as f64 * std::f64::consts::FRAC_PI_2;
+        xs.extend([x, f64::from_bits(x.to_bits() + 1), -x]);
+    }
+    xs
+}
+
+#[test]
+fn the_c_sincos_kernel_gives_the_bits_of_the_rust_kernel() {
+    let dir = std::env::temp_dir().join(format!("sinew-c-kernel-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string(support::model_path("sphere_muscle")).unwrap();
+    write_model("sphere_muscle", &src, &dir);
+    let xs = kernel_arguments();
+    let list: Vec<String> = xs
+        .iter()
+        .map(|x| format!("0x{:016x}u", x.to_bits()))
+        .collect();
+    // The kernel is static to the model's source, so the harness includes it.
+    let main = format!(
+        r#"#include <stdio.h>
+#include <string.h>
+#include "sphere_muscle.c"
+static const uint64_t X[] = {{{}}};
+int main(void) {{
+    for (size_t i = 0; i < sizeof X / sizeof X[0]; ++i) {{
+        double x, s, c;
+        uint64_t sb, cb;
+        memcpy(&x, &X[i], sizeof x);
+        sphere_muscle_sincos(x, &s, &c);
+        memcpy(&sb, &s, sizeof sb);
+        memcpy(&cb, &c, sizeof cb);
+        printf("%016llx %016llx\n", (unsigned long long)sb, (unsigned long long)cb);
+    }}
+    return 0;
+}}
+"#,
+        list.join(", ")
+    );
+    std::fs::write(dir.join("kernel.c"), main).unwrap();
+    let exe = dir.join("kernel");
+    let o = Command::new("gcc")
+        .args([
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Wpedantic",
+            "-Werror",
+            "-O2",
+            "-I",
+        ])
+        .arg(&dir)
+        .arg(dir.join("kernel.c"))
+        .args(["-lm", "-o"])
+        .arg(&exe)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), xs.len());
+    for (x, line) in xs.iter().zip(lines) {
+        let (s, c) = sinew_codegen::trig::sin_cos(*x);
+        let want = if s.is_nan() {
+            // NaN payloads are libm's business; only NaN-ness must agree.
+            let (a, b) = line.split_once(' ').unwrap();
+            let bits = |h: &str| f64::from_bits(u64::from_str_radix(h, 16).unwrap());
+            assert!(bits(a).is_nan() && bits(b).is_nan(), "x = {x:e}");
+            continue;
+        } else {
+            format!("{:016x} {:016x}", s.to_bits(), c.to_bits())
+        };
+        assert_eq!(line, want, "x = {x:e}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn libm_trig_leaves_the_kernel_out_of_the_c() {
+    let src = std::fs::read_to_string(support::model_path("sphere_muscle")).unwrap();
+    let model = sinew_codegen::parse_model(&src, "sphere_muscle.rs").unwrap();
+    let mut program = Program::build(&model);
+    program.trig = sinew_codegen::trig::Trig::Libm;
+    let files = render(&program, true, true, true);
+    let text = |ext: &str| &files.iter().find(|f| f.0 == ext).unwrap().1;
+    assert!(!text("c").contains("sphere_muscle_sincos") && text("c").contains("sin(x[0])"));
+    assert!(!text("rs").contains("fn sincos") && text("rs").contains(".sin_cos()"));
+    assert!(text("json").contains("\"trig\": \"libm\""));
+    let dir = std::env::temp_dir().join(format!("sinew-c-libm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (ext, t) in &files {
+        std::fs::write(dir.join(format!("sphere_muscle.{ext}")), t).unwrap();
+    }
+    std::fs::write(dir.join("main.c"), harness(&program)).unwrap();
+    let libm = build_and_run(
+        "gcc",
+        &["-std=c99", "-Wpedantic"],
+        &dir,
+        "sphere_muscle",
+        "libm",
+    );
+    let kernel_dir = dir.join("kernel");
+    std::fs::create_dir_all(&kernel_dir).unwrap();
+    write_model("sphere_muscle", &src, &kernel_dir);
+    let kernel = build_and_run(
+        "gcc",
+        &["-std=c99", "-Wpedantic"],
+        &kernel_dir,
+        "sphere_muscle",
+        "kernel",
+    );
+    for (a, b) in libm.iter().zip(&kernel) {
+        assert!((a - b).abs() <= 1e-14 * b.abs().max(1.0), "{a} vs {b}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use crate::emit;
 use crate::error::Error;
 use crate::optimize::Program;
+use crate::trig::Trig;
 
 /// What to generate, and where.
 #[derive(Clone, Debug)]
@@ -26,6 +27,7 @@ pub struct Builder {
     compile_c: bool,
     out_dir: Option<PathBuf>,
     cargo_metadata: bool,
+    trig: Trig,
 }
 
 impl Default for Builder {
@@ -37,6 +39,7 @@ impl Default for Builder {
             compile_c: false,
             out_dir: None,
             cargo_metadata: true,
+            trig: Trig::Kernel,
         }
     }
 }
@@ -53,6 +56,15 @@ impl Builder {
     /// Rust on, C off, manifest on, out dir `$OUT_DIR`.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// How the generated code computes sin and cos: the inlined kernel of
+    /// [`crate::trig`] (the default; within 2 ulp of glibc, and it lets the
+    /// compiler overlap both angles with the arithmetic around them) or the
+    /// platform's libm.
+    pub fn trig(&mut self, trig: Trig) -> &mut Self {
+        self.trig = trig;
+        self
     }
 
     /// Generate `<model>.rs` (default on).
@@ -123,7 +135,8 @@ impl Builder {
                 println!("cargo:rerun-if-changed={}", path.display());
             }
             let model = crate::parse_model_file(path)?;
-            let program = Program::build(&model);
+            let mut program = Program::build(&model);
+            program.trig = self.trig;
             let mut files = Vec::new();
             for (ext, text) in render(&program, self.rust, self.c, self.manifest) {
                 let file = out_dir.join(format!("{}.{ext}", program.model_name));

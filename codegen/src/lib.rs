@@ -34,6 +34,7 @@ pub mod mechanics;
 pub mod model;
 pub mod optimize;
 pub mod samples;
+pub mod trig;
 
 pub use builder::Builder;
 pub use error::{Diagnostic, Error};

@@ -1,5 +1,6 @@
 //! The generated Rust on a ring of 1024 varied states, prepare hoisted (as a
-//! simulation uses it) and prepare on every evaluation. The C side and the
+//! simulation uses it) and prepare on every evaluation, and once with libm's
+//! sin and cos in place of sinew's kernel. The C side and the
 //! peers (SymPy, CasADi) are measured by tests/peers/rhs_bench.py.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -40,6 +41,25 @@ fn rhs(c: &mut Criterion) {
             acc
         })
     });
+    let libm = sinew_examples::sphere_muscle_libm::SphereMuscle::prepare(&p);
+    c.bench_function(
+        "sphere_muscle/rhs with libm sin, cos (1024 states, prepare hoisted)",
+        |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for x in &xs {
+                    let xd = sinew_examples::sphere_muscle_libm::SphereMuscle::rhs(
+                        0.0,
+                        std::hint::black_box(x),
+                        &libm,
+                    )
+                    .unwrap();
+                    acc += xd[2] + xd[3];
+                }
+                acc
+            })
+        },
+    );
     c.bench_function("sphere_muscle/prepare+rhs (1024 states)", |b| {
         b.iter(|| {
             let mut acc = 0.0;

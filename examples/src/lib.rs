@@ -8,6 +8,12 @@ pub mod sphere_muscle {
     include!(concat!(env!("OUT_DIR"), "/sphere_muscle.rs"));
 }
 
+/// The seed generated with libm's sin and cos instead of sinew's kernel
+/// (`Builder::trig(Trig::Libm)`), for the benchmarks.
+pub mod sphere_muscle_libm {
+    include!(concat!(env!("OUT_DIR"), "/libm/sphere_muscle.rs"));
+}
+
 /// Two rigid links, a spring muscle and dampers.
 pub mod double_pendulum {
     include!(concat!(env!("OUT_DIR"), "/double_pendulum.rs"));

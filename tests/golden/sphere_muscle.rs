@@ -76,7 +76,7 @@ impl SphereMuscle {
     #[inline]
     pub fn mass_matrix(q: &[f64; 2], c: &[f64; 15]) -> Result<[f64; 4], ::sinew::Error> {
         let mut m: [f64; 4] = [0.0; 4];
-        let t0 = q[0].sin();
+        let t0 = Self::sincos(q[0]).0;
         m[0] = c[0];
         m[1] = 0.0;
         m[2] = 0.0;
@@ -94,8 +94,8 @@ impl SphereMuscle {
         c: &[f64; 15],
     ) -> Result<[f64; 2], ::sinew::Error> {
         let mut f: [f64; 2] = [0.0; 2];
-        let (t0, t1) = q[0].sin_cos();
-        let (t2, t3) = q[1].sin_cos();
+        let (t0, t1) = Self::sincos(q[0]);
+        let (t2, t3) = Self::sincos(q[1]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
@@ -134,8 +134,8 @@ impl SphereMuscle {
         c: &[f64; 15],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut xdot: [f64; 4] = [0.0; 4];
-        let (t0, t1) = x[0].sin_cos();
-        let (t2, t3) = x[1].sin_cos();
+        let (t0, t1) = Self::sincos(x[0]);
+        let (t2, t3) = Self::sincos(x[1]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
@@ -183,8 +183,8 @@ impl SphereMuscle {
     /// T + V.
     #[inline]
     pub fn energy(x: &[f64; 4], c: &[f64; 15]) -> f64 {
-        let (t0, t1) = x[0].sin_cos();
-        let (t2, t3) = x[1].sin_cos();
+        let (t0, t1) = Self::sincos(x[0]);
+        let (t2, t3) = Self::sincos(x[1]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
@@ -204,8 +204,8 @@ impl SphereMuscle {
     #[inline]
     pub fn outputs(x: &[f64; 4], c: &[f64; 15]) -> Result<[f64; 1], ::sinew::Error> {
         let mut y: [f64; 1] = [0.0; 1];
-        let (t0, t1) = x[0].sin_cos();
-        let (t2, t3) = x[1].sin_cos();
+        let (t0, t1) = Self::sincos(x[0]);
+        let (t2, t3) = Self::sincos(x[1]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
@@ -221,6 +221,73 @@ impl SphereMuscle {
             return Err(::sinew::Error::NonFinite);
         }
         Ok(y)
+    }
+    /// sin(x) and cos(x) together, inlined instead of two libm calls.
+    ///
+    /// The argument is reduced by π/2 (Cody–Waite, π/2 in four pieces whose
+    /// first three have 33 significant bits, so k·Pᵢ is exact for |k| ≤ 2²⁰)
+    /// and both kernels are near-minimax polynomials on [−π/4, π/4], evaluated
+    /// in Estrin form for a short dependency chain. The quadrant is applied
+    /// with bit operations, without branches. Results are within 2 ulp of
+    /// glibc's sin and cos for 2⁻²⁶ ≤ |x| ≤ 823549 (2¹⁹·π/2); outside that
+    /// range, and for NaN and infinities, libm is called.
+    #[inline]
+    #[allow(
+        clippy::approx_constant,
+        clippy::excessive_precision,
+        clippy::unreadable_literal
+    )]
+    fn sincos(x: f64) -> (f64, f64) {
+        const REDUCE_LIMIT: f64 = 823549.0;
+        const TINY: f64 = 1.4901161193847656e-8;
+        const TWO_OVER_PI: f64 = 0.6366197723675814;
+        const ROUND: f64 = 6755399441055744.0;
+        const P1: f64 = 1.5707963267341256;
+        const P2: f64 = 6.077100506303966e-11;
+        const P3: f64 = 2.0222662487111665e-21;
+        const P4: f64 = 8.4784276603689e-32;
+        const S: [f64; 6] = [
+            -0.16666666666666666,
+            0.008333333333330948,
+            -0.00019841269836756774,
+            2.7557316101617874e-6,
+            -2.505113165023518e-8,
+            1.5918115263265974e-10,
+        ];
+        const C: [f64; 6] = [
+            0.041666666666666664,
+            -0.0013888888888887398,
+            2.480158729876456e-5,
+            -2.7557317271145144e-7,
+            2.087614614655861e-9,
+            -1.1382623647474604e-11,
+        ];
+        let a = x.abs();
+        if !(TINY..=REDUCE_LIMIT).contains(&a) {
+            return (x.sin(), x.cos());
+        }
+        let y = x * TWO_OVER_PI + ROUND;
+        let n = y.to_bits();
+        let k = y - ROUND;
+        let r = (((x - k * P1) - k * P2) - k * P3) - k * P4;
+        let z = r * r;
+        let z2 = z * z;
+        let z4 = z2 * z2;
+        let s = r
+            + (r * z)
+                * ((S[0] + z * S[1]) + z2 * (S[2] + z * S[3]) + z4 * (S[4] + z * S[5]));
+        let h = 0.5 * z;
+        let w = 1.0 - h;
+        let c = w
+            + (((1.0 - w) - h)
+                + z2
+                    * ((C[0] + z * C[1]) + z2 * (C[2] + z * C[3])
+                        + z4 * (C[4] + z * C[5])));
+        let odd = 0u64.wrapping_sub(n & 1);
+        let (sb, cb) = (s.to_bits(), c.to_bits());
+        let sin = ((cb & odd) | (sb & !odd)) ^ ((n & 2) << 62);
+        let cos = ((sb & odd) | (cb & !odd)) ^ ((n.wrapping_add(1) & 2) << 62);
+        (f64::from_bits(sin), f64::from_bits(cos))
     }
 }
 impl ::sinew::System for SphereMuscle {

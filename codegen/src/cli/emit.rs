@@ -2,8 +2,9 @@
 
 use sinew_codegen::builder::{render, write_if_changed};
 use sinew_codegen::optimize::Program;
+use sinew_codegen::trig::Trig;
 
-pub fn run(model: &sinew_codegen::Model, out: &str, lang: &str) -> i32 {
+pub fn run(model: &sinew_codegen::Model, out: &str, lang: &str, trig: &str) -> i32 {
     let (rust, c) = match lang {
         "rust" => (true, false),
         "c" => (false, true),
@@ -13,7 +14,16 @@ pub fn run(model: &sinew_codegen::Model, out: &str, lang: &str) -> i32 {
             return 2;
         }
     };
-    let program = Program::build(model);
+    let trig = match trig {
+        "kernel" => Trig::Kernel,
+        "libm" => Trig::Libm,
+        other => {
+            eprintln!("sinew: error: --trig must be kernel or libm, not `{other}`");
+            return 2;
+        }
+    };
+    let mut program = Program::build(model);
+    program.trig = trig;
     if let Err(e) = std::fs::create_dir_all(out) {
         eprintln!("{out}: error: {e}");
         return 1;

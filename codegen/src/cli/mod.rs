@@ -46,6 +46,9 @@ enum Command {
         /// rust, c or all.
         #[arg(long, default_value = "all")]
         lang: String,
+        /// sin and cos by sinew's inlined kernel, or by libm.
+        #[arg(long, default_value = "kernel")]
+        trig: String,
     },
     /// Simulate a model from its file and write DIR/trajectory.csv.
     Simulate {
@@ -91,7 +94,12 @@ pub fn run() -> i32 {
     match cli.command {
         Command::Show { model, latex } => with_model(&model, |m| show::run(m, latex)),
         Command::Eval { model } => with_model(&model, eval::run),
-        Command::Emit { model, out, lang } => with_model(&model, |m| emit::run(m, &out, &lang)),
+        Command::Emit {
+            model,
+            out,
+            lang,
+            trig,
+        } => with_model(&model, |m| emit::run(m, &out, &lang, &trig)),
         Command::Simulate {
             model,
             set,

@@ -5,6 +5,7 @@ use crate::expr::Func;
 use crate::optimize::{
     CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt,
 };
+use crate::trig::Trig;
 
 /// The header and the source, in that order.
 pub fn emit(p: &Program) -> (String, String) {
@@ -161,7 +162,15 @@ fn source(p: &Program) -> String {
     ));
     w.line(format!("#include \"{}.h\"", p.model_name));
     w.blank();
+    if kernel(p) {
+        w.line("#include <float.h>");
+    }
     w.line("#include <math.h>");
+    if kernel(p) {
+        w.line("#include <string.h>");
+        w.blank();
+        sincos_kernel(&mut w, p);
+    }
     w.blank();
     w.open(format!("uint32_t {}_abi_version(void)", p.model_name));
     w.line(format!("return {up}_ABI_VERSION;"));
@@ -171,6 +180,83 @@ fn source(p: &Program) -> String {
         function(&mut w, p, f);
     }
     w.finish()
+}
+
+/// Whether the source carries the trigonometric kernel.
+fn kernel(p: &Program) -> bool {
+    p.trig == Trig::Kernel && p.uses_sin_cos()
+}
+
+/// The C translation of `trig/sincos.rs`, with its constants read from
+/// there; the tests check that both give the same bits.
+fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
+    let name = &p.model_name;
+    let constants = crate::trig::kernel_constants();
+    w.line("/* sin(x) and cos(x) together: reduction by pi/2 in four pieces (Cody-Waite),");
+    w.line(" * polynomial kernels on [-pi/4, pi/4] and a branch-free quadrant. Within 2 ulp");
+    w.line(" * of glibc for 2^-26 <= |x| <= 823549; libm outside that range, for NaN and");
+    w.line(" * infinities, and where doubles are evaluated in a wider format");
+    w.line(" * (FLT_EVAL_METHOD != 0), which the rounding step cannot tolerate. */");
+    w.open(format!(
+        "static inline void {name}_sincos(double x, double *s, double *c)"
+    ));
+    w.directive("#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0");
+    w.line("*s = sin(x);");
+    w.line("*c = cos(x);");
+    w.directive("#else");
+    for (cname, values) in &constants {
+        let v: Vec<String> = values.iter().map(|v| float_literal(*v)).collect();
+        if values.len() == 1 {
+            w.line(format!("const double {cname} = {};", v[0]));
+        } else {
+            w.line(format!(
+                "static const double {cname}[{}] = {{{}}};",
+                v.len(),
+                v.join(", ")
+            ));
+        }
+    }
+    w.line("const double a = fabs(x);");
+    w.open("if (!(a >= TINY && a <= REDUCE_LIMIT))");
+    w.line("*s = sin(x);");
+    w.line("*c = cos(x);");
+    w.line("return;");
+    w.close("");
+    w.line("/* y holds k = round(x * 2/pi) in its low mantissa bits. */");
+    w.line("const double y = x * TWO_OVER_PI + ROUND;");
+    w.line("const double k = y - ROUND;");
+    w.line("uint64_t n;");
+    w.line("memcpy(&n, &y, sizeof n);");
+    w.line("const double r = (((x - k * P1) - k * P2) - k * P3) - k * P4;");
+    w.line("const double z = r * r;");
+    w.line("const double z2 = z * z;");
+    w.line("const double z4 = z2 * z2;");
+    w.line("const double sr = r + (r * z) * ((S[0] + z * S[1]) + z2 * (S[2] + z * S[3]) + z4 * (S[4] + z * S[5]));");
+    w.line("const double h = 0.5 * z;");
+    w.line("const double wz = 1.0 - h;");
+    w.line("const double cr = wz + (((1.0 - wz) - h) + z2 * ((C[0] + z * C[1]) + z2 * (C[2] + z * C[3]) + z4 * (C[4] + z * C[5])));");
+    w.line("/* Quadrant n: odd swaps sin and cos; n & 2 negates sin, (n + 1) & 2 cos. */");
+    w.line("const uint64_t odd = (uint64_t)0 - (n & 1);");
+    w.line("uint64_t sb, cb, sin_bits, cos_bits;");
+    w.line("memcpy(&sb, &sr, sizeof sb);");
+    w.line("memcpy(&cb, &cr, sizeof cb);");
+    w.line("sin_bits = ((cb & odd) | (sb & ~odd)) ^ ((n & 2) << 62);");
+    w.line("cos_bits = ((sb & odd) | (cb & ~odd)) ^ (((n + 1) & 2) << 62);");
+    w.line("memcpy(s, &sin_bits, sizeof sin_bits);");
+    w.line("memcpy(c, &cos_bits, sizeof cos_bits);");
+    w.directive("#endif");
+    w.close("");
+    for (f, pick) in [(Func::Sin, "s"), (Func::Cos, "c")] {
+        if p.calls(f) {
+            let fname = c_func(f);
+            w.blank();
+            w.open(format!("static inline double {name}_{fname}(double x)"));
+            w.line("double s, c;");
+            w.line(format!("{name}_sincos(x, &s, &c);"));
+            w.line(format!("return {pick};"));
+            w.close("");
+        }
+    }
 }
 
 /// The C name of the array that holds `input` in a function of `kind`.
@@ -247,8 +333,13 @@ fn function(w: &mut SourceWriter, p: &Program, f: &Function) {
             Stmt::Let { var, value } => w.line(format!("const double t{var} = {};", pr(value))),
             Stmt::SinCos { sin, cos, arg } => {
                 let a = pr(arg);
-                w.line(format!("const double t{sin} = sin({a});"));
-                w.line(format!("const double t{cos} = cos({a});"));
+                if p.trig == Trig::Kernel {
+                    w.line(format!("double t{sin}, t{cos};"));
+                    w.line(format!("{}_sincos({a}, &t{sin}, &t{cos});", p.model_name));
+                } else {
+                    w.line(format!("const double t{sin} = sin({a});"));
+                    w.line(format!("const double t{cos} = cos({a});"));
+                }
             }
             Stmt::Store { slot, value } => {
                 if f.kind == Kind::Energy {
@@ -341,6 +432,9 @@ fn expr(p: &Program, kind: Kind, e: &Expr, _depth: u8) -> String {
             .join(" * "),
         Expr::Div(a, b) => format!("{} / {}", wrap(p, kind, a, 2), wrap(p, kind, b, 3)),
         Expr::Sqrt(a) => format!("sqrt({})", expr(p, kind, a, 0)),
+        Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
+            format!("{}_{}({})", p.model_name, c_func(*f), expr(p, kind, a, 0))
+        }
         Expr::Call(f, a) => format!("{}({})", c_func(*f), expr(p, kind, a, 0)),
         Expr::Atan2(y, x) => format!("atan2({}, {})", expr(p, kind, y, 0), expr(p, kind, x, 0)),
         Expr::Powf(b, x) => format!("pow({}, {})", expr(p, kind, b, 0), expr(p, kind, x, 0)),

@@ -34,6 +34,7 @@ pub fn emit(p: &Program) -> String {
         "parameters": p.parameters.iter().map(|(n, d)| json!({"name": n, "default": d})).collect::<Vec<_>>(),
         "outputs": p.outputs,
         "abi_symbol": format!("{}_abi_version", p.model_name),
+        "trig": p.trig.name(),
         "functions": functions,
     });
     let mut s = serde_json::to_string_pretty(&v).expect("JSON of plain values");

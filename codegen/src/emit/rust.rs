@@ -11,6 +11,7 @@ use crate::expr::Func;
 use crate::optimize::{
     CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt,
 };
+use crate::trig::Trig;
 
 /// The model's code as tokens.
 pub fn tokens(p: &Program) -> TokenStream {
@@ -39,6 +40,7 @@ pub fn tokens_for(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
         p.source_file
     );
     let fns = p.functions.iter().map(|f| function(p, f));
+    let kernel = (p.trig == Trig::Kernel && p.uses_sin_cos()).then(crate::trig::kernel_item);
     quote! {
         #[doc = #doc]
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -59,6 +61,7 @@ pub fn tokens_for(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             /// [q; q̇] at the start of a simulation.
             pub const INITIAL_STATE: [f64; #nx] = [#(#init),*];
             #(#fns)*
+            #kernel
         }
 
         impl ::sinew::System for #ty {
@@ -287,8 +290,13 @@ fn body(p: &Program, f: &Function) -> TokenStream {
             }
             Stmt::SinCos { sin, cos, arg } => {
                 let (s, c) = (var(*sin), var(*cos));
-                let a = wrap(p, f.kind, arg, 6);
-                quote!(let (#s, #c) = #a.sin_cos();)
+                if p.trig == Trig::Kernel {
+                    let a = expr(p, f.kind, arg);
+                    quote!(let (#s, #c) = Self::sincos(#a);)
+                } else {
+                    let a = wrap(p, f.kind, arg, 6);
+                    quote!(let (#s, #c) = #a.sin_cos();)
+                }
             }
             Stmt::Store { slot, value } => {
                 let e = expr(p, f.kind, value);
@@ -431,6 +439,14 @@ fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
         Expr::Sqrt(a) => {
             let a = wrap(p, kind, a, 6);
             quote!(#a.sqrt())
+        }
+        Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
+            let a = expr(p, kind, a);
+            if *f == Func::Sin {
+                quote!(Self::sincos(#a).0)
+            } else {
+                quote!(Self::sincos(#a).1)
+            }
         }
         Expr::Call(f, a) => {
             let a = wrap(p, kind, a, 6);

@@ -23,6 +23,12 @@ impl SourceWriter {
         self.buf.push('\n');
     }
 
+    /// A preprocessor directive, always in the first column.
+    pub fn directive(&mut self, text: impl AsRef<str>) {
+        self.buf.push_str(text.as_ref());
+        self.buf.push('\n');
+    }
+
     pub fn blank(&mut self) {
         self.buf.push('\n');
     }

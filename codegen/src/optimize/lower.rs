@@ -138,6 +138,7 @@ pub(super) fn build(model: &Model) -> Program {
     functions.insert(0, prep);
 
     Program {
+        trig: crate::trig::Trig::default(),
         model_name: model.name.clone(),
         source_file: model.file.clone(),
         nq: n,

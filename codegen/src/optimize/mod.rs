@@ -129,6 +129,8 @@ pub struct Program {
     pub parameters: Vec<(String, f64)>,
     pub outputs: Vec<String>,
     pub functions: Vec<Function>,
+    /// How the emitters and the tape compute sin and cos.
+    pub trig: crate::trig::Trig,
 }
 
 /// Relative pivot tolerance of the generated solve: M is declared singular
@@ -145,12 +147,53 @@ impl Program {
         lower::build(model)
     }
 
+    /// Whether any function computes sin or cos (so the emitters need the
+    /// trigonometric kernel).
+    pub fn uses_sin_cos(&self) -> bool {
+        let pairs = self
+            .functions
+            .iter()
+            .any(|f| f.stmts.iter().any(|s| matches!(s, Stmt::SinCos { .. })));
+        pairs || self.calls(Func::Sin) || self.calls(Func::Cos)
+    }
+
+    /// Whether an expression of any function calls `func` (sin and cos
+    /// computed together, [`Stmt::SinCos`], aside).
+    pub fn calls(&self, func: Func) -> bool {
+        self.functions.iter().any(|f| {
+            f.stmts.iter().any(|s| match s {
+                Stmt::SinCos { arg, .. } => calls(arg, func),
+                Stmt::Let { value, .. } | Stmt::Store { value, .. } => calls(value, func),
+                Stmt::RequirePivot { value, scale, .. } => {
+                    calls(value, func) || scale.as_ref().is_some_and(|s| calls(s, func))
+                }
+                Stmt::RequireFiniteOutputs { .. } => false,
+            })
+        })
+    }
+
     pub fn function(&self, kind: Kind) -> &Function {
         self.functions
             .iter()
             .find(|f| f.kind == kind)
             .expect("every kind is generated")
     }
+}
+
+fn calls(e: &Expr, func: Func) -> bool {
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        match e {
+            Expr::Call(f, _) if *f == func => return true,
+            Expr::Input(_) | Expr::Var(_) | Expr::Lit(_) => {}
+            Expr::Sum(ts) => stack.extend(ts.iter().map(|t| &t.1)),
+            Expr::Mul(fs) => stack.extend(fs),
+            Expr::Neg(a) | Expr::Sqrt(a) | Expr::Call(_, a) => stack.push(a),
+            Expr::Div(a, b) | Expr::Atan2(a, b) | Expr::Powf(a, b) => stack.extend([&**a, &**b]),
+            Expr::Select(c, a, b) => stack.extend([&**c, &**a, &**b]),
+        }
+    }
+    false
 }
 
 /// Every input a function reads, sorted and deduplicated.

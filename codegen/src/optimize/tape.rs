@@ -5,6 +5,7 @@
 
 use super::{Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt};
 use crate::expr::Func;
+use crate::trig::{Trig, sin_cos};
 
 /// Where an instruction reads a value.
 #[derive(Clone, Copy, Debug)]
@@ -27,6 +28,9 @@ enum Op {
     Div(Src, Src),
     Sqrt(Src),
     Call(Func, Src),
+    /// sin or cos through the generated code's kernel ([`crate::trig`]).
+    KernelSin(Src),
+    KernelCos(Src),
     Atan2(Src, Src),
     Powf(Src, Src),
     Select(Src, Src, Src),
@@ -36,8 +40,8 @@ enum Op {
 enum Ins {
     /// reg[dst] = op
     Set(u32, Op),
-    /// reg[sin], reg[cos] = sin_cos(src)
-    SinCos(u32, u32, Src),
+    /// reg[sin], reg[cos] = sin_cos(src), by the kernel (`true`) or libm
+    SinCos(u32, u32, Src, bool),
     /// out[slot] = src
     Store(u32, Src),
     /// return code unless src > tol·|scale| (or > 0 without scale)
@@ -67,6 +71,8 @@ pub struct Tape {
 struct Builder {
     code: Vec<Ins>,
     next: u32,
+    /// sin and cos by the kernel rather than libm.
+    kernel: bool,
 }
 
 impl Builder {
@@ -128,7 +134,11 @@ impl Builder {
             }
             Expr::Call(f, a) => {
                 let x = self.expr(a, vars);
-                self.set(Op::Call(*f, x))
+                self.set(match (f, self.kernel) {
+                    (Func::Sin, true) => Op::KernelSin(x),
+                    (Func::Cos, true) => Op::KernelCos(x),
+                    _ => Op::Call(*f, x),
+                })
             }
             Expr::Atan2(a, b) => {
                 let (x, y) = (self.expr(a, vars), self.expr(b, vars));
@@ -146,10 +156,11 @@ impl Builder {
     }
 }
 
-fn compile(f: &Function) -> CompiledFunction {
+fn compile(f: &Function, trig: Trig) -> CompiledFunction {
     let mut b = Builder {
         code: Vec::new(),
         next: 0,
+        kernel: trig == Trig::Kernel,
     };
     let mut vars = vec![0u32; f.n_vars as usize];
     for s in &f.stmts {
@@ -163,7 +174,7 @@ fn compile(f: &Function) -> CompiledFunction {
             Stmt::SinCos { sin, cos, arg } => {
                 let x = b.expr(arg, &vars);
                 let (rs, rc) = (b.reg(), b.reg());
-                b.code.push(Ins::SinCos(rs, rc, x));
+                b.code.push(Ins::SinCos(rs, rc, x, b.kernel));
                 vars[*sin as usize] = rs;
                 vars[*cos as usize] = rc;
             }
@@ -199,7 +210,7 @@ impl Tape {
             np: p.np,
             nc: p.nc,
             ny: p.ny,
-            functions: p.functions.iter().map(compile).collect(),
+            functions: p.functions.iter().map(|f| compile(f, p.trig)).collect(),
         }
     }
 
@@ -251,6 +262,8 @@ impl Tape {
                         Op::Div(a, b) => get(r, a) / get(r, b),
                         Op::Sqrt(a) => get(r, a).sqrt(),
                         Op::Call(func, a) => func.apply(get(r, a)),
+                        Op::KernelSin(a) => sin_cos(get(r, a)).0,
+                        Op::KernelCos(a) => sin_cos(get(r, a)).1,
                         Op::Atan2(a, b) => get(r, a).atan2(get(r, b)),
                         Op::Powf(a, b) => get(r, a).powf(get(r, b)),
                         Op::Select(cnd, a, b) => {
@@ -263,8 +276,9 @@ impl Tape {
                     };
                     r[dst as usize] = v;
                 }
-                Ins::SinCos(s, co, a) => {
-                    let (sv, cv) = get(r, a).sin_cos();
+                Ins::SinCos(s, co, a, kernel) => {
+                    let x = get(r, a);
+                    let (sv, cv) = if kernel { sin_cos(x) } else { x.sin_cos() };
                     r[s as usize] = sv;
                     r[co as usize] = cv;
                 }

@@ -1,0 +1,180 @@
+//! The trigonometry of the generated code.
+//!
+//! sin and cos dominate the cost of a typical right-hand side (two libm
+//! calls per angle, each longer than the arithmetic around it), so the
+//! generated Rust and C compute them with one inlined kernel,
+//! [`sin_cos`], written once in `sincos.rs`: the tape runs that file,
+//! the Rust backend copies its tokens, and the C backend translates it
+//! (with the constants read from the same file). [`Trig::Libm`] keeps the
+//! platform's libm instead.
+
+include!("sincos.rs");
+
+/// How generated code computes sin and cos.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Trig {
+    /// The inlined kernel [`sin_cos`] (within 2 ulp of glibc; the default).
+    #[default]
+    Kernel,
+    /// The platform's libm (`f64::sin_cos` in Rust, `sin`/`cos` in C).
+    Libm,
+}
+
+impl Trig {
+    /// The manifest's name for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Trig::Kernel => "kernel",
+            Trig::Libm => "libm",
+        }
+    }
+}
+
+/// sin(x) and cos(x) as the generated code computes them with
+/// [`Trig::Kernel`].
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    sincos(x)
+}
+
+/// The kernel's source, as the Rust backend copies it.
+pub(crate) const SINCOS_RUST: &str = include_str!("sincos.rs");
+
+/// The kernel as an associated function of a generated type.
+pub(crate) fn kernel_item() -> syn::ImplItemFn {
+    syn::parse_str(SINCOS_RUST).expect("sincos.rs is one function")
+}
+
+/// The kernel's named constants in source order: scalars and arrays, for
+/// the C backend.
+pub(crate) fn kernel_constants() -> Vec<(String, Vec<f64>)> {
+    let item = kernel_item();
+    let mut out = Vec::new();
+    for stmt in &item.block.stmts {
+        let syn::Stmt::Item(syn::Item::Const(c)) = stmt else {
+            continue;
+        };
+        let values = match &*c.expr {
+            syn::Expr::Array(a) => a.elems.iter().map(number).collect(),
+            e => vec![number(e)],
+        };
+        out.push((c.ident.to_string(), values));
+    }
+    out
+}
+
+fn number(e: &syn::Expr) -> f64 {
+    match e {
+        syn::Expr::Lit(syn::ExprLit {
+            lit: syn::Lit::Float(f),
+            ..
+        }) => f.base10_parse().expect("a float literal"),
+        syn::Expr::Unary(syn::ExprUnary {
+            op: syn::UnOp::Neg(_),
+            expr,
+            ..
+        }) => -number(expr),
+        other => panic!("sincos.rs constants are float literals, not {other:?}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// |a − b| in units of the last place of b.
+    fn ulps(a: f64, b: f64) -> f64 {
+        if a == b {
+            return 0.0;
+        }
+        let m = b.abs();
+        (a - b).abs() / (f64::from_bits(m.to_bits() + 1) - m)
+    }
+
+    /// A deterministic stream of uniform numbers in [−1, 1).
+    fn uniform(seed: u64) -> impl Iterator<Item = f64> {
+        let mut s = seed;
+        std::iter::from_fn(move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            Some(((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0)
+        })
+    }
+
+    fn worst_ulps(xs: impl Iterator<Item = f64>) -> f64 {
+        let mut worst = 0.0f64;
+        for x in xs {
+            let (s, c) = sin_cos(x);
+            worst = worst.max(ulps(s, x.sin())).max(ulps(c, x.cos()));
+        }
+        worst
+    }
+
+    #[test]
+    fn kernel_within_two_ulp_of_libm_over_the_reduced_range() {
+        for (range, seed) in [(0.8, 1), (3.2, 2), (100.0, 3), (1e4, 4), (823549.0, 5)] {
+            let worst = worst_ulps(uniform(seed).take(400_000).map(|u| u * range));
+            assert!(worst <= 2.0, "|x| < {range}: {worst} ulp");
+        }
+    }
+
+    #[test]
+    fn kernel_is_accurate_next_to_multiples_of_half_pi() {
+        let xs = (1..200_000).flat_map(|k| {
+            let x = k as f64 * std::f64::consts::FRAC_PI_2;
+            let (lo, hi) = (
+                f64::from_bits(x.to_bits() - 1),
+                f64::from_bits(x.to_bits() + 1),
+            );
+            [x, lo, hi, -x]
+        });
+        assert!(worst_ulps(xs) <= 2.0);
+    }
+
+    #[test]
+    fn kernel_keeps_small_arguments_exact_and_signed() {
+        for x in [0.0, -0.0, 1e-300, -1e-300, 5e-324, 1e-9, -1e-9] {
+            let (s, c) = sin_cos(x);
+            assert_eq!(s.to_bits(), x.to_bits(), "sin {x:e}");
+            assert_eq!(c, 1.0, "cos {x:e}");
+        }
+    }
+
+    #[test]
+    fn kernel_defers_to_libm_outside_its_range() {
+        for x in [823549.5, -1e6, 1e300, f64::MAX] {
+            assert_eq!(sin_cos(x), (x.sin(), x.cos()));
+        }
+        for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let (s, c) = sin_cos(x);
+            assert!(s.is_nan() && c.is_nan());
+        }
+    }
+
+    #[test]
+    fn kernel_constants_are_read_from_its_source() {
+        let k = kernel_constants();
+        let names: Vec<&str> = k.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "REDUCE_LIMIT",
+                "TINY",
+                "TWO_OVER_PI",
+                "ROUND",
+                "P1",
+                "P2",
+                "P3",
+                "P4",
+                "S",
+                "C"
+            ]
+        );
+        assert_eq!(k[2].1, [std::f64::consts::FRAC_2_PI]);
+        // The four pieces sum to π/2.
+        let sum: f64 = k[4..8].iter().map(|(_, v)| v[0]).sum();
+        assert_eq!(sum, std::f64::consts::FRAC_PI_2);
+        assert_eq!(k[8].1.len(), 6);
+        assert_eq!(k[9].1[0], 1.0 / 24.0);
+    }
+}
