@@ -224,6 +224,44 @@ fn singular_mass_matrix_is_an_error_code_not_a_nan() {
 }
 
 #[test]
+fn a_declared_parameter_constraint_is_checked_by_rust_c_and_prepare() {
+    use sinew::System;
+    assert_eq!(
+        SphereMuscle::check_parameters(&SphereMuscle::DEFAULTS),
+        Ok(())
+    );
+    // The origin A = (0.5, 0.2, 0.1) inside the bone of radius 1.
+    let mut p = SphereMuscle::DEFAULTS;
+    (p[4], p[5], p[6]) = (0.5, 0.2, 0.1);
+    let want = Err(sinew::Error::InvalidParameters {
+        constraint: "Ax * Ax + Ay * Ay + Az * Az > R * R",
+    });
+    assert_eq!(SphereMuscle::check_parameters(&p), want);
+    let mut c = [0.0; SphereMuscle::NC];
+    assert_eq!(<SphereMuscle as System>::prepare(&p, &mut c), want);
+    let mut violated = -1;
+    // SAFETY: an array of the header's size and one int.
+    let code = unsafe { c::sphere_muscle_check_parameters(p.as_ptr(), &mut violated) };
+    assert_eq!((code, violated), (3, 1));
+    // A NaN radius breaks `R > 0`, and NULL is allowed for the index.
+    p = SphereMuscle::DEFAULTS;
+    p[0] = f64::NAN;
+    assert_eq!(
+        SphereMuscle::check_parameters(&p),
+        Err(sinew::Error::InvalidParameters {
+            constraint: "R > 0"
+        })
+    );
+    // SAFETY: as above; the index pointer may be null.
+    let code = unsafe { c::sphere_muscle_check_parameters(p.as_ptr(), std::ptr::null_mut()) };
+    assert_eq!(code, 3);
+    assert_eq!(
+        sinew::Error::from_code(3).map(|e| matches!(e, sinew::Error::InvalidParameters { .. })),
+        Some(true)
+    );
+}
+
+#[test]
 fn non_finite_input_is_an_error_code() {
     let cr = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
     let x = [1.0, f64::NAN, 0.1, 0.1];

@@ -28,7 +28,7 @@ pub mod cylinder_muscle {
 /// linked statically. The declarations mirror `<model>.h`.
 pub mod c {
     macro_rules! c_model {
-        ($prepare:ident, $mass:ident, $forcing:ident, $rhs:ident, $energy:ident, $outputs:ident, $abi:ident) => {
+        ($prepare:ident, $mass:ident, $forcing:ident, $rhs:ident, $energy:ident, $outputs:ident, $check:ident, $abi:ident) => {
             unsafe extern "C" {
                 pub fn $abi() -> u32;
                 pub fn $prepare(p: *const f64, c: *mut f64);
@@ -37,6 +37,7 @@ pub mod c {
                 pub fn $rhs(t: f64, x: *const f64, c: *const f64, xdot: *mut f64) -> i32;
                 pub fn $energy(x: *const f64, c: *const f64) -> f64;
                 pub fn $outputs(x: *const f64, c: *const f64, y: *mut f64) -> i32;
+                pub fn $check(p: *const f64, violated: *mut i32) -> i32;
             }
         };
     }
@@ -47,6 +48,7 @@ pub mod c {
         sphere_muscle_rhs,
         sphere_muscle_energy,
         sphere_muscle_outputs,
+        sphere_muscle_check_parameters,
         sphere_muscle_abi_version
     );
     c_model!(
@@ -56,6 +58,7 @@ pub mod c {
         double_pendulum_rhs,
         double_pendulum_energy,
         double_pendulum_outputs,
+        double_pendulum_check_parameters,
         double_pendulum_abi_version
     );
     c_model!(
@@ -65,6 +68,7 @@ pub mod c {
         rigid_body_3d_rhs,
         rigid_body_3d_energy,
         rigid_body_3d_outputs,
+        rigid_body_3d_check_parameters,
         rigid_body_3d_abi_version
     );
     c_model!(
@@ -74,6 +78,7 @@ pub mod c {
         cylinder_muscle_rhs,
         cylinder_muscle_energy,
         cylinder_muscle_outputs,
+        cylinder_muscle_check_parameters,
         cylinder_muscle_abi_version
     );
 }

@@ -113,6 +113,9 @@ pub enum Error {
     NonFinite,
     /// A slice passed to a [`System`] function has the wrong length.
     WrongLength,
+    /// The parameters break one of the model's declared constraints, named
+    /// as the model declares it (C code 3).
+    InvalidParameters { constraint: &'static str },
 }
 
 impl Error {
@@ -121,6 +124,9 @@ impl Error {
         match code {
             0 => None,
             1 => Some(Error::SingularMassMatrix),
+            3 => Some(Error::InvalidParameters {
+                constraint: "a parameter constraint",
+            }),
             _ => Some(Error::NonFinite),
         }
     }
@@ -132,6 +138,9 @@ impl fmt::Display for Error {
             Error::SingularMassMatrix => write!(f, "the mass matrix is singular at this state"),
             Error::NonFinite => write!(f, "a value is not finite at this state"),
             Error::WrongLength => write!(f, "a slice has the wrong length for this model"),
+            Error::InvalidParameters { constraint } => {
+                write!(f, "the parameters violate the constraint {constraint}")
+            }
         }
     }
 }
@@ -154,7 +163,16 @@ pub trait System {
     const DEFAULTS: &'static [f64];
     const INITIAL_STATE: &'static [f64];
 
-    /// The parameter-only work, once per parameter set.
+    /// The model's parameter constraints as declared (`R > 0`, …).
+    const CONSTRAINTS: &'static [&'static str] = &[];
+
+    /// Whether `p` satisfies every parameter constraint.
+    fn check_parameters(p: &[f64]) -> Result<(), Error> {
+        let _ = p;
+        Ok(())
+    }
+    /// The parameter-only work, once per parameter set; generated models
+    /// check the parameters first ([`Error::InvalidParameters`]).
     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), Error>;
     fn mass_matrix(q: &[f64], c: &[f64], m: &mut [f64]) -> Result<(), Error>;
     fn forcing(q: &[f64], qd: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), Error>;

@@ -218,3 +218,28 @@ int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *
     }
     return SPHERE_MUSCLE_OK;
 }
+
+int sphere_muscle_check_parameters(const double *SPHERE_MUSCLE_RESTRICT p, int *violated) {
+    const double t0 = -(p[0] * p[0]);
+    const double t1 = p[4] * p[4] + p[5] * p[5] + p[6] * p[6] + t0;
+    const double t2 = t0 + p[7] * p[7] + p[8] * p[8] + p[9] * p[9];
+    if (!(p[0] > 0.0)) {
+        if (violated) {
+            *violated = 0;
+        }
+        return SPHERE_MUSCLE_INVALID_PARAMETERS;
+    }
+    if (!(t1 > 0.0)) {
+        if (violated) {
+            *violated = 1;
+        }
+        return SPHERE_MUSCLE_INVALID_PARAMETERS;
+    }
+    if (!(t2 > 0.0)) {
+        if (violated) {
+            *violated = 2;
+        }
+        return SPHERE_MUSCLE_INVALID_PARAMETERS;
+    }
+    return SPHERE_MUSCLE_OK;
+}

@@ -18,8 +18,12 @@
  *    9  Bz = -1.0
  * Outputs y[i]:
  *    0  L_tot
+ * Parameter constraints, tested by check_parameters:
+ *    0  R > 0
+ *    1  Ax * Ax + Ay * Ay + Az * Az > R * R
+ *    2  Bx * Bx + By * By + Bz * Bz > R * R
  *
- * Return codes: 0 success, 1 singular mass matrix, 2 non-finite result.
+ * Return codes: 0 success, 1 singular mass matrix, 2 non-finite result, 3 invalid parameters.
  */
 #ifndef SINEW_SPHERE_MUSCLE_H
 #define SINEW_SPHERE_MUSCLE_H
@@ -67,6 +71,7 @@ extern "C" {
 #define SPHERE_MUSCLE_OK 0
 #define SPHERE_MUSCLE_SINGULAR 1
 #define SPHERE_MUSCLE_NON_FINITE 2
+#define SPHERE_MUSCLE_INVALID_PARAMETERS 3
 
 /* The ABI version of the compiled code, to compare with the macro. */
 uint32_t sphere_muscle_abi_version(void);
@@ -88,6 +93,10 @@ double sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double
 
 /* The named outputs y[NY] at x. Returns 0, or 2 if a value is not finite. */
 int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT y);
+
+/* Returns 0 if p[NP] satisfies the parameter constraints listed above, else 3 and,
+   unless violated is NULL, the index of the first constraint it breaks in *violated. */
+int sphere_muscle_check_parameters(const double *SPHERE_MUSCLE_RESTRICT p, int *violated);
 
 #ifdef __cplusplus
 }

@@ -42,6 +42,12 @@ impl SphereMuscle {
     ];
     pub const COORDINATES: [&'static str; 2] = ["theta", "phi"];
     pub const OUTPUTS: [&'static str; 1] = ["L_tot"];
+    /// The parameter constraints `check_parameters` tests, as declared.
+    pub const CONSTRAINTS: [&'static str; 3] = [
+        "R > 0",
+        "Ax * Ax + Ay * Ay + Az * Az > R * R",
+        "Bx * Bx + By * By + Bz * Bz > R * R",
+    ];
     /// [q; q̇] at the start of a simulation.
     pub const INITIAL_STATE: [f64; 4] = [1.2, 0.4, 0.5, -0.8];
     /// The parameter-only constants; compute once per parameter set.
@@ -222,6 +228,32 @@ impl SphereMuscle {
         }
         Ok(y)
     }
+    /// Whether `p` satisfies the model's parameter constraints ([`Self::CONSTRAINTS`]).
+    #[inline]
+    pub fn check_parameters(p: &[f64; 10]) -> Result<(), ::sinew::Error> {
+        let t0 = -(p[0] * p[0]);
+        let t1 = p[4] * p[4] + p[5] * p[5] + p[6] * p[6] + t0;
+        let t2 = t0 + p[7] * p[7] + p[8] * p[8] + p[9] * p[9];
+        let v = p[0];
+        if v <= 0.0 || v.is_nan() {
+            return Err(::sinew::Error::InvalidParameters {
+                constraint: Self::CONSTRAINTS[0],
+            });
+        }
+        let v = t1;
+        if v <= 0.0 || v.is_nan() {
+            return Err(::sinew::Error::InvalidParameters {
+                constraint: Self::CONSTRAINTS[1],
+            });
+        }
+        let v = t2;
+        if v <= 0.0 || v.is_nan() {
+            return Err(::sinew::Error::InvalidParameters {
+                constraint: Self::CONSTRAINTS[2],
+            });
+        }
+        Ok(())
+    }
     /// sin(x) and cos(x) together, inlined instead of two libm calls.
     ///
     /// The argument is reduced by π/2 (Cody–Waite, π/2 in four pieces whose
@@ -299,11 +331,17 @@ impl ::sinew::System for SphereMuscle {
     const COORDINATES: &'static [&'static str] = &Self::COORDINATES;
     const PARAMETERS: &'static [&'static str] = &Self::PARAMETERS;
     const OUTPUTS: &'static [&'static str] = &Self::OUTPUTS;
+    const CONSTRAINTS: &'static [&'static str] = &Self::CONSTRAINTS;
     const DEFAULTS: &'static [f64] = &Self::DEFAULTS;
     const INITIAL_STATE: &'static [f64] = &Self::INITIAL_STATE;
+    fn check_parameters(p: &[f64]) -> Result<(), ::sinew::Error> {
+        Self::check_parameters(p.try_into().map_err(|_| ::sinew::Error::WrongLength)?)
+    }
     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), ::sinew::Error> {
+        let p: &[f64; 10] = p.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        Self::check_parameters(p)?;
         let out: &mut [f64; 15] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
-        *out = Self::prepare(p.try_into().map_err(|_| ::sinew::Error::WrongLength)?);
+        *out = Self::prepare(p);
         Ok(())
     }
     fn mass_matrix(q: &[f64], c: &[f64], m: &mut [f64]) -> Result<(), ::sinew::Error> {

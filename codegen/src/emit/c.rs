@@ -3,7 +3,8 @@
 use super::{ABI_VERSION, SINEW_VERSION, SourceWriter, float_literal};
 use crate::expr::Func;
 use crate::optimize::{
-    CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt,
+    CODE_INVALID_PARAMETERS, CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind,
+    PIVOT_TOLERANCE, Program, Stmt, Test, ZERO_TOLERANCE,
 };
 use crate::trig::Trig;
 
@@ -37,6 +38,9 @@ fn signature(p: &Program, kind: Kind) -> String {
         Kind::Outputs => {
             format!("int {name}_outputs(const double *{r} x, const double *{r} c, double *{r} y)")
         }
+        Kind::CheckParameters => {
+            format!("int {name}_check_parameters(const double *{r} p, int *violated)")
+        }
     }
 }
 
@@ -52,6 +56,9 @@ fn doc(kind: Kind) -> &'static str {
         }
         Kind::Energy => "T + V at x = [q; qd].",
         Kind::Outputs => "The named outputs y[NY] at x. Returns 0, or 2 if a value is not finite.",
+        Kind::CheckParameters => {
+            "Returns 0 if p[NP] satisfies the parameter constraints listed above, else 3 and,\n   unless violated is NULL, the index of the first constraint it breaks in *violated."
+        }
     }
 }
 
@@ -87,8 +94,14 @@ fn header(p: &Program) -> String {
             w.line(format!(" *   {i:>2}  {n}"));
         }
     }
+    if !p.constraints.is_empty() {
+        w.line(" * Parameter constraints, tested by check_parameters:");
+        for (i, c) in p.constraints.iter().enumerate() {
+            w.line(format!(" *   {i:>2}  {}", c.replace("*/", "* /")));
+        }
+    }
     w.line(" *");
-    w.line(format!(" * Return codes: 0 success, {CODE_SINGULAR} singular mass matrix, {CODE_NON_FINITE} non-finite result."));
+    w.line(format!(" * Return codes: 0 success, {CODE_SINGULAR} singular mass matrix, {CODE_NON_FINITE} non-finite result, {CODE_INVALID_PARAMETERS} invalid parameters."));
     w.line(" */");
     w.line(format!("#ifndef {guard}"));
     w.line(format!("#define {guard}"));
@@ -136,6 +149,9 @@ fn header(p: &Program) -> String {
     w.line(format!("#define {up}_OK 0"));
     w.line(format!("#define {up}_SINGULAR {CODE_SINGULAR}"));
     w.line(format!("#define {up}_NON_FINITE {CODE_NON_FINITE}"));
+    w.line(format!(
+        "#define {up}_INVALID_PARAMETERS {CODE_INVALID_PARAMETERS}"
+    ));
     w.blank();
     w.line("/* The ABI version of the compiled code, to compare with the macro. */");
     w.line(format!("uint32_t {}_abi_version(void);", p.model_name));
@@ -280,6 +296,7 @@ fn out_name(kind: Kind) -> &'static str {
         Kind::Rhs => "xdot",
         Kind::Energy => "",
         Kind::Outputs => "y",
+        Kind::CheckParameters => "",
     }
 }
 
@@ -293,6 +310,15 @@ fn unused_args(p: &Program, f: &Function) -> Vec<&'static str> {
             if !has(&|i| matches!(i, Input::Param(_))) {
                 out.push("p");
             }
+        }
+        Kind::CheckParameters => {
+            if !has(&|i| matches!(i, Input::Param(_))) {
+                out.push("p");
+            }
+            if f.stmts.is_empty() {
+                out.push("violated");
+            }
+            return out;
         }
         Kind::MassMatrix | Kind::Forcing => {
             if !has(&|i| matches!(i, Input::Coord(_))) {
@@ -362,6 +388,29 @@ fn function(w: &mut SourceWriter, p: &Program, f: &Function) {
                 w.line(format!("return {};", code_name(&up, *code)));
                 w.dedent();
                 w.line("}");
+            }
+            Stmt::RequireCondition {
+                value,
+                test,
+                scale,
+                index,
+            } => {
+                let holds = match test {
+                    Test::Positive => format!("{} > 0.0", wrap(p, f.kind, value, 2)),
+                    Test::NonNegative => format!("{} >= 0.0", wrap(p, f.kind, value, 2)),
+                    Test::Zero => format!(
+                        "fabs({}) <= {} * fmax(1.0, fabs({}))",
+                        pr(value),
+                        float_literal(ZERO_TOLERANCE),
+                        scale.as_ref().map_or("1.0".to_string(), pr)
+                    ),
+                };
+                w.open(format!("if (!({holds}))"));
+                w.open("if (violated)");
+                w.line(format!("*violated = {index};"));
+                w.close("");
+                w.line(format!("return {up}_INVALID_PARAMETERS;"));
+                w.close("");
             }
             Stmt::RequireFiniteOutputs { code } => {
                 if f.n_out > 0 {

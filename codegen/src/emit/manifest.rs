@@ -33,6 +33,7 @@ pub fn emit(p: &Program) -> String {
         "coordinates": p.coordinates.iter().map(|(n, q0, qd0)| json!({"name": n, "initial_value": q0, "initial_speed": qd0})).collect::<Vec<_>>(),
         "parameters": p.parameters.iter().map(|(n, d)| json!({"name": n, "default": d})).collect::<Vec<_>>(),
         "outputs": p.outputs,
+        "parameter_constraints": p.constraints,
         "abi_symbol": format!("{}_abi_version", p.model_name),
         "trig": p.trig.name(),
         "functions": functions,

@@ -10,6 +10,7 @@ use super::{SINEW_VERSION, type_name};
 use crate::expr::Func;
 use crate::optimize::{
     CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt,
+    Test, ZERO_TOLERANCE,
 };
 use crate::trig::Trig;
 
@@ -30,6 +31,8 @@ pub fn tokens_for(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
     let defaults = p.parameters.iter().map(|(_, d)| lit(*d));
     let cnames = p.coordinates.iter().map(|(n, _, _)| n.as_str());
     let onames = p.outputs.iter().map(String::as_str);
+    let knames = p.constraints.iter().map(String::as_str);
+    let nk = u(p.constraints.len());
     let init = p
         .coordinates
         .iter()
@@ -58,6 +61,8 @@ pub fn tokens_for(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             pub const DEFAULTS: [f64; #np] = [#(#defaults),*];
             pub const COORDINATES: [&'static str; #nq] = [#(#cnames),*];
             pub const OUTPUTS: [&'static str; #ny] = [#(#onames),*];
+            /// The parameter constraints `check_parameters` tests, as declared.
+            pub const CONSTRAINTS: [&'static str; #nk] = [#(#knames),*];
             /// [q; q̇] at the start of a simulation.
             pub const INITIAL_STATE: [f64; #nx] = [#(#init),*];
             #(#fns)*
@@ -73,12 +78,18 @@ pub fn tokens_for(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             const COORDINATES: &'static [&'static str] = &Self::COORDINATES;
             const PARAMETERS: &'static [&'static str] = &Self::PARAMETERS;
             const OUTPUTS: &'static [&'static str] = &Self::OUTPUTS;
+            const CONSTRAINTS: &'static [&'static str] = &Self::CONSTRAINTS;
             const DEFAULTS: &'static [f64] = &Self::DEFAULTS;
             const INITIAL_STATE: &'static [f64] = &Self::INITIAL_STATE;
 
+            fn check_parameters(p: &[f64]) -> Result<(), ::sinew::Error> {
+                Self::check_parameters(p.try_into().map_err(|_| ::sinew::Error::WrongLength)?)
+            }
             fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), ::sinew::Error> {
+                let p: &[f64; #np] = p.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+                Self::check_parameters(p)?;
                 let out: &mut [f64; #nc] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
-                *out = Self::prepare(p.try_into().map_err(|_| ::sinew::Error::WrongLength)?);
+                *out = Self::prepare(p);
                 Ok(())
             }
             fn mass_matrix(q: &[f64], c: &[f64], m: &mut [f64]) -> Result<(), ::sinew::Error> {
@@ -176,6 +187,9 @@ fn function(p: &Program, f: &Function) -> TokenStream {
         Kind::Rhs => " ẋ = [q̇; M⁻¹ f] for x = [q; q̇], by an unrolled LDLᵀ solve.",
         Kind::Energy => " T + V.",
         Kind::Outputs => " The named outputs.",
+        Kind::CheckParameters => {
+            " Whether `p` satisfies the model's parameter constraints ([`Self::CONSTRAINTS`])."
+        }
     };
     let _ = state;
     match f.kind {
@@ -262,6 +276,17 @@ fn function(p: &Program, f: &Function) -> TokenStream {
                 }
             }
         }
+        Kind::CheckParameters => {
+            let p_arg = arg("p", uses(&|i| matches!(i, Input::Param(_))));
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn check_parameters(#p_arg: &[f64; #np]) -> Result<(), ::sinew::Error> {
+                    #body
+                    Ok(())
+                }
+            }
+        }
     }
 }
 
@@ -273,6 +298,7 @@ fn out_ident(kind: Kind) -> Ident {
             Kind::Forcing => "f",
             Kind::Rhs => "xdot",
             Kind::Energy => "energy",
+            Kind::CheckParameters => "p",
             Kind::Outputs => "y",
         },
         Span::call_site(),
@@ -325,6 +351,35 @@ fn body(p: &Program, f: &Function) -> TokenStream {
                             return Err(#err);
                         }
                     },
+                }
+            }
+            Stmt::RequireCondition {
+                value,
+                test,
+                scale,
+                index,
+            } => {
+                let v = expr(p, f.kind, value);
+                let i = Literal::usize_unsuffixed(*index as usize);
+                let failed = match (test, scale) {
+                    (Test::Positive, _) => quote!(v <= 0.0),
+                    (Test::NonNegative, _) => quote!(v < 0.0),
+                    (Test::Zero, scale) => {
+                        let tol = lit(ZERO_TOLERANCE);
+                        let s = scale.as_ref().map_or(quote!(1.0), |s| {
+                            let s = expr(p, f.kind, s);
+                            quote!(f64::max(1.0, f64::abs(#s)))
+                        });
+                        quote!(f64::abs(v) > #tol * #s)
+                    }
+                };
+                quote! {
+                    let v = #v;
+                    if #failed || v.is_nan() {
+                        return Err(::sinew::Error::InvalidParameters {
+                            constraint: Self::CONSTRAINTS[#i],
+                        });
+                    }
                 }
             }
             Stmt::RequireFiniteOutputs { code } => {

@@ -34,7 +34,9 @@ pub(super) fn count(stmts: &[Stmt]) -> OpCounts {
                 c.transcendental += 2;
                 stack.push(arg);
             }
-            Stmt::RequirePivot { value, .. } => stack.push(value),
+            Stmt::RequirePivot { value, .. } | Stmt::RequireCondition { value, .. } => {
+                stack.push(value)
+            }
             Stmt::RequireFiniteOutputs { .. } => {}
         }
         while let Some(e) = stack.pop() {

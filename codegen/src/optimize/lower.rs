@@ -5,9 +5,55 @@
 
 use std::collections::{HashMap, HashSet};
 
-use super::{CODE_NON_FINITE, Expr, Function, Input, Kind, Program, Stmt, solve};
+use super::{CODE_NON_FINITE, Expr, Function, Input, Kind, Program, Stmt, Test, solve};
 use crate::expr::{Arena, Evaluator, ExprId, Func, Inputs, Node, Num, Rational, Symbol};
 use crate::model::Model;
+
+/// `check_parameters`: every constraint on parameters alone, lowered like
+/// `prepare` (on `p`), one condition statement each. Constraints that
+/// involve the configuration are not part of it.
+fn check_parameters(
+    arena: &mut Arena,
+    consts: &mut Consts,
+    model: &Model,
+) -> (Function, Vec<String>) {
+    let checked: Vec<&crate::model::Constraint> = model
+        .constraints
+        .iter()
+        .filter(|c| {
+            arena.is_parameter_only(c.expr) && c.scale.is_none_or(|s| arena.is_parameter_only(s))
+        })
+        .collect();
+    let mut roots = Vec::new();
+    for c in &checked {
+        roots.push(c.expr);
+        roots.extend(c.scale);
+    }
+    let mut lw = Lowerer::new(arena, consts, Mode::Prepare);
+    let mut values = lw.values(&roots).into_iter();
+    for (index, c) in checked.iter().enumerate() {
+        let value = values.next().expect("one value per constraint");
+        let scale = c.scale.map(|_| values.next().expect("its scale"));
+        let test = match c.kind {
+            crate::lang::CondKind::Positive => Test::Positive,
+            crate::lang::CondKind::NonNegative => Test::NonNegative,
+            crate::lang::CondKind::Zero => Test::Zero,
+        };
+        lw.stmts.push(Stmt::RequireCondition {
+            value,
+            test,
+            scale,
+            index: index as u32,
+        });
+    }
+    let f = Function {
+        kind: Kind::CheckParameters,
+        stmts: std::mem::take(&mut lw.stmts),
+        n_out: 0,
+        n_vars: lw.n_vars,
+    };
+    (f, checked.iter().map(|c| c.description.clone()).collect())
+}
 
 /// Inline subtrees deeper than this get a temporary, which bounds both the
 /// emitted line length and the recursion of `build`.
@@ -136,8 +182,11 @@ pub(super) fn build(model: &Model) -> Program {
     );
     prep.n_out = croots.len();
     functions.insert(0, prep);
+    let (check, constraints) = check_parameters(&mut arena, &mut consts, model);
+    functions.push(check);
 
     Program {
+        constraints,
         trig: crate::trig::Trig::default(),
         model_name: model.name.clone(),
         source_file: model.file.clone(),

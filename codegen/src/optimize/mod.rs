@@ -74,7 +74,26 @@ pub enum Stmt {
     },
     /// Return `code` unless every stored output is finite.
     RequireFiniteOutputs { code: i32 },
+    /// Return [`CODE_INVALID_PARAMETERS`], naming constraint `index`, unless
+    /// `value` passes `test` (`Zero`: |value| ≤ 1e-9·max(1, |scale|)).
+    RequireCondition {
+        value: Expr,
+        test: Test,
+        scale: Option<Expr>,
+        index: u32,
+    },
 }
+
+/// What a [`Stmt::RequireCondition`] asks of its value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Test {
+    Positive,
+    NonNegative,
+    Zero,
+}
+
+/// Relative tolerance of a `Zero` condition.
+pub const ZERO_TOLERANCE: f64 = 1e-9;
 
 /// What a generated function computes, which fixes its signature.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -85,6 +104,8 @@ pub enum Kind {
     Rhs,
     Energy,
     Outputs,
+    /// The model's parameter-only constraints, checked on `p`.
+    CheckParameters,
 }
 
 impl Kind {
@@ -96,6 +117,7 @@ impl Kind {
             Kind::Rhs => "rhs",
             Kind::Energy => "energy",
             Kind::Outputs => "outputs",
+            Kind::CheckParameters => "check_parameters",
         }
     }
 }
@@ -129,6 +151,9 @@ pub struct Program {
     pub parameters: Vec<(String, f64)>,
     pub outputs: Vec<String>,
     pub functions: Vec<Function>,
+    /// The descriptions of the parameter-only constraints, in the order
+    /// `check_parameters` tests them.
+    pub constraints: Vec<String>,
     /// How the emitters and the tape compute sin and cos.
     pub trig: crate::trig::Trig,
 }
@@ -140,6 +165,7 @@ pub const PIVOT_TOLERANCE: f64 = 1e-12;
 /// Return codes of the generated int functions.
 pub const CODE_SINGULAR: i32 = 1;
 pub const CODE_NON_FINITE: i32 = 2;
+pub const CODE_INVALID_PARAMETERS: i32 = 3;
 
 impl Program {
     /// Optimizes every function of `model`.
@@ -165,6 +191,9 @@ impl Program {
                 Stmt::SinCos { arg, .. } => calls(arg, func),
                 Stmt::Let { value, .. } | Stmt::Store { value, .. } => calls(value, func),
                 Stmt::RequirePivot { value, scale, .. } => {
+                    calls(value, func) || scale.as_ref().is_some_and(|s| calls(s, func))
+                }
+                Stmt::RequireCondition { value, scale, .. } => {
                     calls(value, func) || scale.as_ref().is_some_and(|s| calls(s, func))
                 }
                 Stmt::RequireFiniteOutputs { .. } => false,
@@ -204,7 +233,8 @@ pub fn inputs_used(f: &Function) -> Vec<Input> {
         match s {
             Stmt::Let { value, .. } | Stmt::Store { value, .. } => stack.push(value),
             Stmt::SinCos { arg, .. } => stack.push(arg),
-            Stmt::RequirePivot { value, scale, .. } => {
+            Stmt::RequirePivot { value, scale, .. }
+            | Stmt::RequireCondition { value, scale, .. } => {
                 stack.push(value);
                 stack.extend(scale);
             }

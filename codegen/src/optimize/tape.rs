@@ -3,7 +3,10 @@
 //! model with no compiler at hand (the `simulate` command) and gives the same
 //! numbers as the generated code, operation for operation.
 
-use super::{Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt};
+use super::{
+    CODE_INVALID_PARAMETERS, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt, Test,
+    ZERO_TOLERANCE,
+};
 use crate::expr::Func;
 use crate::trig::{Trig, sin_cos};
 
@@ -47,6 +50,8 @@ enum Ins {
     /// return code unless src > tol·|scale| (or > 0 without scale)
     Pivot(Src, Option<Src>, i32),
     FiniteOutputs(i32),
+    /// return CODE_INVALID_PARAMETERS unless src passes the test
+    Condition(Src, Test, Option<Src>),
 }
 
 /// One function of a program, ready to run.
@@ -188,6 +193,13 @@ fn compile(f: &Function, trig: Trig) -> CompiledFunction {
                 b.code.push(Ins::Pivot(x, s, *code));
             }
             Stmt::RequireFiniteOutputs { code } => b.code.push(Ins::FiniteOutputs(*code)),
+            Stmt::RequireCondition {
+                value, test, scale, ..
+            } => {
+                let x = b.expr(value, &vars);
+                let s = scale.as_ref().map(|e| b.expr(e, &vars));
+                b.code.push(Ins::Condition(x, *test, s));
+            }
         }
     }
     CompiledFunction {
@@ -288,6 +300,20 @@ impl Tape {
                     let tol = scale.map_or(0.0, |s| PIVOT_TOLERANCE * get(r, s).abs());
                     if d.is_nan() || d <= tol {
                         return Err(code);
+                    }
+                }
+                Ins::Condition(a, test, scale) => {
+                    let v = get(r, a);
+                    let holds = match test {
+                        Test::Positive => v > 0.0,
+                        Test::NonNegative => v >= 0.0,
+                        Test::Zero => {
+                            let s = scale.map_or(1.0, |s| get(r, s).abs().max(1.0));
+                            v.abs() <= ZERO_TOLERANCE * s
+                        }
+                    };
+                    if !holds {
+                        return Err(CODE_INVALID_PARAMETERS);
                     }
                 }
                 Ins::FiniteOutputs(code) => {
