@@ -238,3 +238,83 @@ fn simulate_reports_bad_input_in_one_line() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+fn trajectory(dir: &std::path::Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(dir.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
+#[test]
+fn the_c_backend_agrees_with_the_tape_to_1e_12() {
+    for model in ["sphere_muscle", "double_pendulum", "kitchen_sink"] {
+        let path = format!("examples/models/{model}.rs");
+        let mut runs = Vec::new();
+        for backend in ["tape", "c"] {
+            let dir = temp_dir(&format!("{model}-{backend}"));
+            let (code, out, err) = sinew(
+                &[
+                    "simulate",
+                    &path,
+                    "--t-end",
+                    "2",
+                    "--backend",
+                    backend,
+                    "--out",
+                    dir.to_str().unwrap(),
+                ],
+                "",
+            );
+            assert_eq!(code, 0, "{model} {backend}: {err}");
+            assert!(out.contains("rhs evaluations"), "{out}");
+            runs.push(trajectory(&dir));
+            let _ = std::fs::remove_dir_all(dir);
+        }
+        assert_eq!(runs[0].len(), runs[1].len());
+        for (a, b) in runs[0].iter().zip(&runs[1]) {
+            for (x, y) in a.iter().zip(b) {
+                assert!(
+                    (x - y).abs() <= 1e-12 * y.abs().max(1.0),
+                    "{model}: {x} vs {y}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_c_backend_without_a_compiler_is_one_line() {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sinew"));
+    let out = cmd
+        .args(["simulate", "examples/models/spring.rs", "--backend", "c"])
+        .current_dir(support::root())
+        .env("CC", "/nonexistent/cc")
+        .output()
+        .unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("sinew: error: --backend c needs a C compiler"),
+        "{err}"
+    );
+    let (code, _, err) = sinew(
+        &[
+            "simulate",
+            "examples/models/spring.rs",
+            "--backend",
+            "python",
+        ],
+        "",
+    );
+    assert_eq!(
+        (code, err.as_str()),
+        (
+            1,
+            "sinew: error: --backend must be tape or c, not `python`\n"
+        )
+    );
+}

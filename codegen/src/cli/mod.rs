@@ -1,6 +1,7 @@
 //! Subcommands of the `sinew` CLI. Each returns the process exit status:
 //! 0 on success, 1 when some input failed, 2 for a bad model or usage.
 
+mod backend;
 mod emit;
 mod eval;
 mod plots;
@@ -79,6 +80,10 @@ enum Command {
         /// Output directory (default ./sinew-out/<model>/).
         #[arg(long)]
         out: Option<String>,
+        /// tape (the compiled tape, no compiler needed) or c (the generated
+        /// C, compiled by the system's C compiler and loaded).
+        #[arg(long, default_value = "tape")]
+        backend: String,
     },
 }
 
@@ -111,6 +116,7 @@ pub fn run() -> i32 {
             atol,
             method,
             out,
+            backend,
         } => {
             let args = simulate::Args {
                 set,
@@ -122,6 +128,7 @@ pub fn run() -> i32 {
                 atol,
                 method,
                 out,
+                backend,
             };
             with_model(&model, |m| simulate::run(m, &args))
         }

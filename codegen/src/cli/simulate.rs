@@ -1,13 +1,13 @@
 //! `sinew simulate`: run a model from its file, evaluated by the compiled
-//! tape (no compiler needed), and write the trajectory as CSV.
+//! tape (no compiler needed) or the compiled C ([`super::backend`]), and
+//! write the trajectory as CSV and plots.
 
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use sinew_codegen::Model;
-use sinew_codegen::optimize::tape::{Registers, Tape};
-use sinew_codegen::optimize::{Kind, Program};
+use sinew_codegen::optimize::Program;
 use sinew_integrate::{self as integrate, IntegrateError, Options};
 
 pub struct Args {
@@ -20,6 +20,7 @@ pub struct Args {
     pub atol: f64,
     pub method: String,
     pub out: Option<String>,
+    pub backend: String,
 }
 
 /// `name=value,name=value` into (index, value) pairs of `names`.
@@ -96,16 +97,13 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         .map_err(|e| format!("at the initial state: {e}"))?;
 
     let program = Program::build(model);
-    let tape = Tape::new(&program);
+    let mut fns = super::backend::load(&a.backend, &program)?;
     let mut c = vec![0.0; program.nc];
-    let mut regs = Registers::default();
-    tape.run(Kind::Prepare, &[], &[], &[], &params, &mut c, &mut regs)
+    fns.prepare(&params, &mut c)
         .map_err(|_| "prepare failed".to_string())?;
 
-    let mut rhs_regs = Registers::default();
     let rhs = |_t: f64, x: &[f64], out: &mut [f64]| -> Result<(), RhsError> {
-        tape.run(Kind::Rhs, &x[..n], &x[n..], &c, &[], out, &mut rhs_regs)
-            .map_err(RhsError)
+        fns.rhs(x, &c, out).map_err(RhsError)
     };
 
     // Samples on the output grid, from the dense output.
@@ -161,16 +159,16 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
 
     // Outputs and energy at every sample.
     let mut y = vec![0.0; program.ny];
-    let mut e = [0.0];
     let mut outputs: Vec<Vec<f64>> = Vec::with_capacity(traj.len());
     let mut energy: Vec<f64> = Vec::with_capacity(traj.len());
     for (t, x) in traj.t.iter().zip(&traj.x) {
-        tape.run(Kind::Outputs, &x[..n], &x[n..], &c, &[], &mut y, &mut regs)
+        fns.outputs(x, &c, &mut y)
             .map_err(|_| format!("an output is not finite at t = {t}"))?;
-        tape.run(Kind::Energy, &x[..n], &x[n..], &c, &[], &mut e, &mut regs)
+        let e = fns
+            .energy(x, &c)
             .map_err(|_| format!("the energy is not finite at t = {t}"))?;
         outputs.push(y.clone());
-        energy.push(e[0]);
+        energy.push(e);
     }
     let drift = integrate::energy_drift(&energy);
 
