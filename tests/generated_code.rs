@@ -429,3 +429,38 @@ fn every_language_function_agrees_between_tape_and_generated_rust() {
         assert_eq!(y, KitchenSink::outputs(x, &cr).unwrap());
     }
 }
+
+#[test]
+fn the_static_system_gives_the_array_functions_on_nalgebra_types() {
+    use sinew::StaticSystem;
+    use sinew::nalgebra::SVector;
+    use sinew_examples::double_pendulum::DoublePendulum as D;
+    let p = D::default_parameters();
+    let c = D::constants(&p).unwrap();
+    assert_eq!(c.as_slice(), D::prepare(&D::DEFAULTS));
+    let x = D::initial_state();
+    let cr = D::prepare(&D::DEFAULTS);
+    let xa: [f64; 4] = x.as_slice().try_into().unwrap();
+    assert_eq!(
+        D::rhs_at(0.0, &x, &c).unwrap().as_slice(),
+        D::rhs(0.0, &xa, &cr).unwrap()
+    );
+    let q = SVector::<f64, 2>::new(x[0], x[1]);
+    let qd = SVector::<f64, 2>::new(x[2], x[3]);
+    let m = D::mass_matrix_at(&q, &c).unwrap();
+    let ma = D::mass_matrix(&[x[0], x[1]], &cr).unwrap();
+    // Row-major array, (row, column) matrix.
+    for (i, j) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+        assert_eq!(m[(i, j)], ma[2 * i + j]);
+    }
+    assert!(ma[1] != 0.0, "the double pendulum couples its coordinates");
+    assert_eq!(
+        D::forcing_at(&q, &qd, &c).unwrap().as_slice(),
+        D::forcing(&[x[0], x[1]], &[x[2], x[3]], &cr).unwrap()
+    );
+    assert_eq!(D::energy_at(&x, &c).unwrap(), D::energy(&xa, &cr));
+    assert_eq!(
+        D::outputs_at(&x, &c).unwrap().as_slice(),
+        D::outputs(&xa, &cr).unwrap()
+    );
+}

@@ -33,8 +33,10 @@
 //! A generated model implements [`System`], whose functions mirror the
 //! generated C entry points one for one (`<model>_prepare`, `_mass_matrix`,
 //! `_forcing`, `_rhs`, `_energy`, `_outputs`). Integrators and the simulate
-//! command build on it in later stages. The crate has no dependency, so it
-//! can sit inside a simulator or an embedded controller.
+//! command build on it. [`StaticSystem`] gives the same functions on
+//! statically sized nalgebra vectors and matrices (`SVector`, `SMatrix`,
+//! on the stack). Besides nalgebra the crate has no dependency, so it can
+//! sit inside a simulator or an embedded controller.
 //!
 //! ```
 //! use sinew::{Error, System};
@@ -72,6 +74,12 @@
 
 /// Integrators: RK4 and Dormand–Prince 5(4) with dense output.
 pub use sinew_integrate as integrate;
+
+/// The nalgebra this crate's [`StaticSystem`] uses.
+pub use nalgebra;
+
+mod static_system;
+pub use static_system::StaticSystem;
 
 use std::fmt;
 

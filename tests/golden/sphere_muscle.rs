@@ -322,6 +322,7 @@ impl SphereMuscle {
         (f64::from_bits(sin), f64::from_bits(cos))
     }
 }
+impl ::sinew::StaticSystem<2, 4, 10, 15, 1> for SphereMuscle {}
 impl ::sinew::System for SphereMuscle {
     const NAME: &'static str = "sphere_muscle";
     const NQ: usize = 2;

@@ -69,6 +69,8 @@ pub fn tokens_for(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             #kernel
         }
 
+        impl ::sinew::StaticSystem<#nq, #nx, #np, #nc, #ny> for #ty {}
+
         impl ::sinew::System for #ty {
             const NAME: &'static str = #name;
             const NQ: usize = #nq;
