@@ -173,12 +173,16 @@ fn simulate_writes_the_trajectory_and_a_summary() {
     assert_eq!(rows.len(), 1001);
     assert_eq!(rows[0][..5], [0.0, 1.2, 0.4, 0.5, -0.8]);
     assert_eq!(rows[1000][0], 10.0);
-    for plot in ["coordinates.svg", "energy_drift.svg", "output_L_tot.svg"] {
-        let svg = std::fs::read_to_string(dir.join(plot)).unwrap();
+    for plot in ["coordinates", "energy_drift", "output_L_tot"] {
+        let svg = std::fs::read_to_string(dir.join(format!("{plot}.svg"))).unwrap();
         assert!(
             svg.starts_with("<svg") && svg.contains("<polyline"),
             "{plot}"
         );
+        // A PNG of the same chart: the signature, then a 900×450 header.
+        let png = std::fs::read(dir.join(format!("{plot}.png"))).unwrap();
+        assert_eq!(png[..8], *b"\x89PNG\r\n\x1a\n", "{plot}");
+        assert_eq!(png[16..24], [0, 0, 3, 132, 0, 0, 1, 194], "{plot}");
     }
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -2,6 +2,7 @@
 //! 0 on success, 1 when some input failed, 2 for a bad model or usage.
 
 mod backend;
+mod bitmap_text;
 mod emit;
 mod eval;
 mod plots;

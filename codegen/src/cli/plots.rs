@@ -1,9 +1,13 @@
-//! SVG plots of a simulation: the coordinates over time, the relative energy
-//! drift, and each output. SVG needs no font library (text stays text).
+//! Plots of a simulation, as SVG and PNG: the coordinates over time, the
+//! relative energy drift, and each output. Neither needs a font library:
+//! SVG keeps text as text, and the PNG's text is drawn from built-in glyphs
+//! ([`super::bitmap_text`]).
 
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
+
+use super::bitmap_text::GlyphText;
 
 /// One curve: a name and its values at the sample times.
 pub struct Curve<'a> {
@@ -20,8 +24,57 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-/// Draws `curves` against `t` into `path`, titled `title`.
+const SIZE: (u32, u32) = (900, 450);
+
+/// Draws `curves` against `t` into `stem`.svg and `stem`.png, titled
+/// `title`; returns the two files.
 pub fn plot(
+    stem: &Path,
+    title: &str,
+    y_label: &str,
+    t: &[f64],
+    curves: &[Curve<'_>],
+) -> Result<[PathBuf; 2], String> {
+    let svg = stem.with_extension("svg");
+    draw(
+        SVGBackend::new(&svg, SIZE).into_drawing_area(),
+        &svg,
+        title,
+        y_label,
+        t,
+        curves,
+    )?;
+    let png = stem.with_extension("png");
+    let mut pixels = vec![0u8; 3 * (SIZE.0 * SIZE.1) as usize];
+    draw(
+        GlyphText(BitMapBackend::with_buffer(&mut pixels, SIZE)).into_drawing_area(),
+        &png,
+        title,
+        y_label,
+        t,
+        curves,
+    )?;
+    write_png(&png, &pixels)?;
+    Ok([svg, png])
+}
+
+/// An RGB buffer of [`SIZE`] as a PNG file.
+fn write_png(path: &Path, rgb: &[u8]) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let file = std::fs::File::create(path).map_err(|e| err(&e))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), SIZE.0, SIZE.1);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Best);
+    enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut w = enc.write_header().map_err(|e| err(&e))?;
+    w.write_image_data(rgb).map_err(|e| err(&e))?;
+    w.finish().map_err(|e| err(&e))
+}
+
+/// The chart itself, on any backend; `path` names it in errors.
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
     path: &Path,
     title: &str,
     y_label: &str,
@@ -48,7 +101,6 @@ pub fn plot(
         t.first().copied().unwrap_or(0.0),
         t.last().copied().unwrap_or(1.0),
     );
-    let root = SVGBackend::new(path, (900, 450)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
@@ -110,17 +162,20 @@ pub fn all(
     outputs: &[Curve<'_>],
 ) -> Result<Vec<PathBuf>, String> {
     let mut files = Vec::new();
-    let p = dir.join("coordinates.svg");
-    plot(&p, "generalized coordinates", "q", t, coordinates)?;
-    files.push(p);
+    files.extend(plot(
+        &dir.join("coordinates"),
+        "generalized coordinates",
+        "q",
+        t,
+        coordinates,
+    )?);
     let e0 = energy.first().copied().unwrap_or(0.0);
     let drift: Vec<f64> = energy
         .iter()
         .map(|e| (e - e0) / e0.abs().max(f64::MIN_POSITIVE))
         .collect();
-    let p = dir.join("energy_drift.svg");
-    plot(
-        &p,
+    files.extend(plot(
+        &dir.join("energy_drift"),
         "relative energy drift (E − E₀)/|E₀|",
         "drift",
         t,
@@ -128,12 +183,10 @@ pub fn all(
             name: "energy",
             values: drift,
         }],
-    )?;
-    files.push(p);
+    )?);
     for o in outputs {
-        let p = dir.join(format!("output_{}.svg", o.name));
-        plot(&p, o.name, o.name, t, std::slice::from_ref(o))?;
-        files.push(p);
+        let stem = dir.join(format!("output_{}", o.name));
+        files.extend(plot(&stem, o.name, o.name, t, std::slice::from_ref(o))?);
     }
     Ok(files)
 }
