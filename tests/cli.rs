@@ -184,6 +184,23 @@ fn simulate_writes_the_trajectory_and_a_summary() {
         assert_eq!(png[..8], *b"\x89PNG\r\n\x1a\n", "{plot}");
         assert_eq!(png[16..24], [0, 0, 3, 132, 0, 0, 1, 194], "{plot}");
     }
+    // The picture of the sphere, the points and the measured path.
+    let svg = std::fs::read_to_string(dir.join("picture.svg")).unwrap();
+    for label in [
+        ">\nA\n<",
+        ">\nB\n<",
+        ">\nP\n<",
+        ">\nTA\n<",
+        ">\nTB\n<",
+        "t = 10.000 s",
+    ] {
+        assert!(svg.contains(label), "picture lacks {label}");
+    }
+    assert!(
+        std::fs::read(dir.join("picture.png"))
+            .unwrap()
+            .starts_with(b"\x89PNG")
+    );
     let _ = std::fs::remove_dir_all(dir);
 }
 

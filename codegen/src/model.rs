@@ -36,6 +36,37 @@ pub struct Constraint {
     pub scale: Option<ExprId>,
 }
 
+/// What a picture of the model shows, as expressions of the parameters and
+/// coordinates, in components of the inertial frame from the fixed point:
+/// the wrapping surfaces, and the straight distances and geodesics the model
+/// measures (a muscle path is their sum). Only pictures use it; nothing in
+/// the equations depends on it.
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    pub surfaces: Vec<SceneSurface>,
+    /// Every endpoint of a segment or an arc, with the name it is bound to.
+    pub points: Vec<(String, [ExprId; 3])>,
+    /// Straight distances `A.pos_from(B).magnitude()`, as point indices.
+    pub segments: Vec<(usize, usize)>,
+    /// Geodesics `surface.geodesic_length(A, B)`: surface, from, to.
+    pub arcs: Vec<(usize, usize, usize)>,
+}
+
+/// A wrapping surface of a [`Scene`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneSurface {
+    Sphere {
+        center: [ExprId; 3],
+        radius: ExprId,
+    },
+    /// An infinite cylinder about the unit `axis` through `center`.
+    Cylinder {
+        center: [ExprId; 3],
+        axis: [ExprId; 3],
+        radius: ExprId,
+    },
+}
+
 /// The equations of motion of one model.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -52,6 +83,7 @@ pub struct Model {
     /// n×n, row-major.
     pub mass_matrix: Vec<ExprId>,
     pub forcing: Vec<ExprId>,
+    pub scene: Scene,
 }
 
 /// Everything [`Model::evaluate`] computes at one state.

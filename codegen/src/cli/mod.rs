@@ -5,6 +5,7 @@ mod backend;
 mod bitmap_text;
 mod emit;
 mod eval;
+mod picture;
 mod plots;
 mod show;
 mod simulate;

@@ -54,15 +54,15 @@ pub fn plot(
         t,
         curves,
     )?;
-    write_png(&png, &pixels)?;
+    write_png(&png, SIZE, &pixels)?;
     Ok([svg, png])
 }
 
-/// An RGB buffer of [`SIZE`] as a PNG file.
-fn write_png(path: &Path, rgb: &[u8]) -> Result<(), String> {
+/// An RGB buffer of `size` as a PNG file.
+pub fn write_png(path: &Path, size: (u32, u32), rgb: &[u8]) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     let file = std::fs::File::create(path).map_err(|e| err(&e))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), SIZE.0, SIZE.1);
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.set_compression(png::Compression::Best);

@@ -209,7 +209,10 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             values: outputs.iter().map(|y| y[i]).collect(),
         })
         .collect();
-    let plots = super::plots::all(&dir, &traj.t, &coords, &energy, &outs)?;
+    let mut plots = super::plots::all(&dir, &traj.t, &coords, &energy, &outs)?;
+    plots.extend(super::picture::draw(
+        &dir, model, &params, &traj.t, &traj.x,
+    )?);
     let mut stdout = std::io::stdout().lock();
     let _ = writeln!(
         stdout,

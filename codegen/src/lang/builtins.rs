@@ -448,10 +448,12 @@ impl Interp<'_> {
                 let r = self.scalar(&args[0])?;
                 let c = self.point(&args[1])?;
                 self.check_radius(r, args[0].span)?;
-                Value::Geometry(Box::new(Geometry::Sphere {
+                let g = Geometry::Sphere {
                     radius: r,
                     center: c,
-                }))
+                };
+                self.surfaces_made.push(g.clone());
+                Value::Geometry(Box::new(g))
             }
             "WrappingCylinder::new" => {
                 self.arity(
@@ -478,6 +480,7 @@ impl Interp<'_> {
                     .mech
                     .new_cylinder(r, c, &axis)
                     .map_err(|e| self.err(args[2].span, e.0))?;
+                self.surfaces_made.push(g.clone());
                 Value::Geometry(Box::new(g))
             }
             other => {
@@ -642,6 +645,9 @@ impl Interp<'_> {
             }
             "magnitude" | "norm" => {
                 self.arity(name, args, &[0], "no arguments", span)?;
+                if let Some(&(_, a, b)) = self.pos_from_log.iter().find(|(w, ..)| *w == v) {
+                    self.measured_segments.push((a, b));
+                }
                 Value::Scalar(self.mech.magnitude(&v))
             }
             "normalize" => {
@@ -766,11 +772,12 @@ impl Interp<'_> {
             "pos_from" => {
                 self.arity(name, args, &[1], "one point", span)?;
                 let from = self.point(&args[0])?;
-                Value::Vector(
-                    self.mech
-                        .pos_from(p, from)
-                        .map_err(|e| self.err(span, e.0))?,
-                )
+                let v = self
+                    .mech
+                    .pos_from(p, from)
+                    .map_err(|e| self.err(span, e.0))?;
+                self.pos_from_log.push((v.clone(), p, from));
+                Value::Vector(v)
             }
             "vel" => {
                 self.arity(name, args, &[1], "the inertial frame", span)?;
@@ -812,6 +819,7 @@ impl Interp<'_> {
                     self.require_on_surface(r, radius, &what, a.span)?;
                 }
                 if name == "geodesic_length" {
+                    self.measured_arcs.push((g.clone(), p1, p2));
                     Value::Scalar(
                         self.mech
                             .geodesic_length(g, p1, p2)

@@ -10,8 +10,9 @@ use super::value::{CondKind, Value};
 use crate::error::Diagnostic;
 use crate::expr::{Evaluator, ExprId, Func, Inputs, Symbol};
 use crate::lagrange::lagranges_equations;
+use crate::mechanics::wrapping::Geometry;
 use crate::mechanics::{FrameId, Mechanics, PointId, RigidBody, Vector};
-use crate::model::{Constraint, Coordinate, Model, Output, Parameter};
+use crate::model::{Constraint, Coordinate, Model, Output, Parameter, Scene, SceneSurface};
 
 pub(super) type MakeDiag<'a> = dyn Fn(Span, String) -> Diagnostic + 'a;
 
@@ -37,6 +38,12 @@ pub(super) struct Interp<'a> {
     pub torques: Vec<(FrameId, Vector, Span)>,
     pub dampers: Vec<(ExprId, ExprId)>,
     pub direct_forces: Vec<(u32, ExprId)>,
+    /// For the picture: surfaces made, `pos_from` results (to recognise
+    /// their magnitudes), distances and geodesics measured.
+    pub surfaces_made: Vec<Geometry>,
+    pub pos_from_log: Vec<(Vector, PointId, PointId)>,
+    pub measured_segments: Vec<(PointId, PointId)>,
+    pub measured_arcs: Vec<(Geometry, PointId, PointId)>,
     depth: usize,
     rng: u64,
 }
@@ -62,6 +69,10 @@ pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> 
         torques: Vec::new(),
         dampers: Vec::new(),
         direct_forces: Vec::new(),
+        surfaces_made: Vec::new(),
+        pos_from_log: Vec::new(),
+        measured_segments: Vec::new(),
+        measured_arcs: Vec::new(),
         depth: 0,
         rng: 0x9E37_79B9_7F4A_7C15,
     };
@@ -822,7 +833,9 @@ impl Interp<'_> {
         let lag = a.sub(t, v);
         let eqs = lagranges_equations(a, lag, &q);
         let name = func.sig.ident.to_string();
+        let scene = self.scene();
         Ok(Model {
+            scene,
             name,
             file: file.to_string(),
             arena: self.mech.arena,
@@ -836,6 +849,93 @@ impl Interp<'_> {
             mass_matrix: eqs.mass_matrix,
             forcing: eqs.forcing,
         })
+    }
+
+    /// The picture's [`Scene`], in the inertial frame; empty without one.
+    /// Items whose position is not defined (a free point) are left out: a
+    /// picture is never a reason to reject a model.
+    fn scene(&mut self) -> Scene {
+        let mut scene = Scene::default();
+        let Some(n) = self.mech.inertial_frame() else {
+            return scene;
+        };
+        let mut names: Vec<(String, PointId)> = self
+            .bindings
+            .iter()
+            .filter_map(|(k, v)| match v {
+                Value::Point(p) => Some((k.clone(), *p)),
+                _ => None,
+            })
+            .collect();
+        names.sort();
+        let mut index: HashMap<PointId, usize> = HashMap::new();
+        let mut point = |mech: &mut Mechanics, scene: &mut Scene, p: PointId| -> Option<usize> {
+            if let Some(&i) = index.get(&p) {
+                return Some(i);
+            }
+            let r = mech.pos_from_fixed(p).ok()?;
+            let name = names
+                .iter()
+                .find(|(_, q)| *q == p)
+                .map_or_else(|| format!("P{}", p.0), |(k, _)| k.clone());
+            scene.points.push((name, mech.express(&r, n)));
+            index.insert(p, scene.points.len() - 1);
+            Some(scene.points.len() - 1)
+        };
+        let mut surfaces: Vec<Geometry> = Vec::new();
+        for g in std::mem::take(&mut self.surfaces_made) {
+            let s = match &g {
+                Geometry::Sphere { radius, center } => {
+                    let Ok(c) = self.mech.pos_from_fixed(*center) else {
+                        continue;
+                    };
+                    SceneSurface::Sphere {
+                        center: self.mech.express(&c, n),
+                        radius: *radius,
+                    }
+                }
+                Geometry::Cylinder {
+                    radius,
+                    center,
+                    axis,
+                } => {
+                    let Ok(c) = self.mech.pos_from_fixed(*center) else {
+                        continue;
+                    };
+                    SceneSurface::Cylinder {
+                        center: self.mech.express(&c, n),
+                        axis: self.mech.express(axis, n),
+                        radius: *radius,
+                    }
+                }
+            };
+            if !scene.surfaces.contains(&s) {
+                scene.surfaces.push(s);
+                surfaces.push(g);
+            }
+        }
+        for (a, b) in std::mem::take(&mut self.measured_segments) {
+            if let (Some(i), Some(j)) = (
+                point(&mut self.mech, &mut scene, a),
+                point(&mut self.mech, &mut scene, b),
+            ) && !scene.segments.contains(&(i, j))
+            {
+                scene.segments.push((i, j));
+            }
+        }
+        for (g, a, b) in std::mem::take(&mut self.measured_arcs) {
+            let Some(k) = surfaces.iter().position(|s| *s == g) else {
+                continue;
+            };
+            if let (Some(i), Some(j)) = (
+                point(&mut self.mech, &mut scene, a),
+                point(&mut self.mech, &mut scene, b),
+            ) && !scene.arcs.contains(&(k, i, j))
+            {
+                scene.arcs.push((k, i, j));
+            }
+        }
+        scene
     }
 
     pub fn func_scalar(&mut self, f: Func, x: ExprId) -> ExprId {

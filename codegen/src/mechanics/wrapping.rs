@@ -6,7 +6,7 @@ use crate::expr::{ExprId, Rational};
 use super::{MechError, MechResult, Mechanics, PointId, Vector};
 
 /// A wrapping surface.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Geometry {
     /// A sphere of `radius` centred at `center`.
     Sphere { radius: ExprId, center: PointId },
