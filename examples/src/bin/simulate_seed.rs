@@ -24,32 +24,18 @@ fn main() {
         dense_output: false,
         ..Options::default()
     };
-    let mut times = Vec::with_capacity(repeats);
-    let mut last = None;
-    for _ in 0..repeats {
-        let mut drift: f64 = 0.0;
-        let start = Instant::now();
-        let stats = dop853_fixed(
-            |_t, x: &[f64], xd: &mut [f64]| {
-                let x: &[f64; 4] = x.try_into().map_err(|_| sinew::Error::WrongLength)?;
-                xd.copy_from_slice(&SphereMuscle::rhs(0.0, x, &c)?);
-                Ok::<(), sinew::Error>(())
-            },
-            0.0,
-            &x0,
-            10.0,
-            &opts,
-            |_, x| {
-                let x: [f64; 4] = [x[0], x[1], x[2], x[3]];
-                drift = drift.max((SphereMuscle::energy(&x, &c) - e0).abs() / e0.abs());
-            },
-        )
-        .expect("the seed integrates");
-        times.push(start.elapsed().as_secs_f64());
-        last = Some((stats, drift));
-    }
-    times.sort_by(f64::total_cmp);
-    let (stats, drift) = last.expect("at least one run");
+    let rhs = |_t: f64, x: &[f64], xd: &mut [f64]| {
+        let x: &[f64; 4] = x.try_into().map_err(|_| sinew::Error::WrongLength)?;
+        xd.copy_from_slice(&SphereMuscle::rhs(0.0, x, &c)?);
+        Ok::<(), sinew::Error>(())
+    };
+    // The drift at every step, in a run of its own (not timed).
+    let mut drift: f64 = 0.0;
+    let stats = dop853_fixed(rhs, 0.0, &x0, 10.0, &opts, |_, x| {
+        let x: [f64; 4] = [x[0], x[1], x[2], x[3]];
+        drift = drift.max((SphereMuscle::energy(&x, &c) - e0).abs() / e0.abs());
+    })
+    .expect("the seed integrates");
     // The integrator alone: replay the derivatives the real run computed,
     // in order, so that it takes exactly the same steps with an rhs that
     // costs a copy. The rest of the wall time is the rhs.
@@ -68,8 +54,13 @@ fn main() {
         |_, _| {},
     )
     .expect("the seed integrates");
-    let mut replay_times = Vec::with_capacity(repeats);
+    // Real runs and replays interleaved, so that both see the same machine
+    // state; the overhead is the median over the pairs.
+    let (mut walls, mut replays, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeats {
+        let start = Instant::now();
+        dop853_fixed(rhs, 0.0, &x0, 10.0, &opts, |_, _| {}).expect("the seed integrates");
+        let wall = start.elapsed().as_secs_f64();
         let mut next = 0;
         let start = Instant::now();
         dop853_fixed(
@@ -85,19 +76,27 @@ fn main() {
             |_, _| {},
         )
         .expect("the replay integrates");
-        replay_times.push(start.elapsed().as_secs_f64());
+        let replay = start.elapsed().as_secs_f64();
+        walls.push(wall);
+        replays.push(replay);
+        ratios.push(replay / (wall - replay));
     }
-    replay_times.sort_by(f64::total_cmp);
-    let (wall, integrator) = (times[times.len() / 2], replay_times[replay_times.len() / 2]);
-    let rhs = wall - integrator;
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (wall, integrator, overhead) = (
+        median(&mut walls),
+        median(&mut replays),
+        median(&mut ratios),
+    );
     println!(
-        "{{\"path\": \"generated Rust + dop853\", \"rtol\": {tol:e}, \"steps\": {}, \"rejected\": {}, \"rhs_evaluations\": {}, \"energy_drift\": {drift:e}, \"wall_ms\": {}, \"rhs_ms\": {}, \"integrator_ms\": {}, \"integrator_overhead_vs_rhs\": {:.3}}}",
+        "{{\"path\": \"generated Rust + dop853\", \"rtol\": {tol:e}, \"steps\": {}, \"rejected\": {}, \"rhs_evaluations\": {}, \"energy_drift\": {drift:e}, \"wall_ms\": {}, \"rhs_ms\": {}, \"integrator_ms\": {}, \"integrator_overhead_vs_rhs\": {overhead:.3}}}",
         stats.accepted,
         stats.rejected,
         stats.rhs_evaluations,
         wall * 1e3,
-        rhs * 1e3,
+        (wall - integrator) * 1e3,
         integrator * 1e3,
-        integrator / rhs
     );
 }

@@ -214,13 +214,17 @@ where
 
 /// Hairer's PI step-size controller, shared by the adaptive methods:
 /// h_new = h · clamp(safe · err^(−expo1) · err_old^β, 1/facc1, 1/facc2).
+/// ln(1e-4), Hairer's floor of the remembered error.
+const LN_1E_4: f64 = -9.210340371976182;
+
 struct StepControl {
     safe: f64,
     facc1: f64,
     facc2: f64,
     beta: f64,
     expo1: f64,
-    facold: f64,
+    /// facold^β, Hairer's memory of the last accepted error.
+    facold_beta: f64,
     last_rejected: bool,
 }
 
@@ -233,7 +237,7 @@ impl StepControl {
             facc2: 1.0 / fac2,
             beta,
             expo1,
-            facold: 1e-4,
+            facold_beta: (beta * LN_1E_4).exp(),
             last_rejected: false,
         }
     }
@@ -246,12 +250,16 @@ impl StepControl {
 
     /// `Ok(next h)` when a step of size `h` with scaled error `e` is
     /// accepted, `Err(retry h)` when it is rejected.
+    ///
+    /// The powers go through one logarithm and exponentials rather than
+    /// `powf`, whose correctly rounded result a step-size heuristic does not
+    /// need: two `powf` per step were a sixth of DOP853's own time.
     fn decide(&mut self, e: f64, h: f64) -> Result<f64, f64> {
-        let fac11 = e.powf(self.expo1);
+        let ln_e = e.ln();
+        let fac11 = (self.expo1 * ln_e).exp();
         if e <= 1.0 {
-            let fac =
-                (fac11 / self.facold.powf(self.beta) / self.safe).clamp(self.facc2, self.facc1);
-            self.facold = e.max(1e-4);
+            let fac = (fac11 / self.facold_beta / self.safe).clamp(self.facc2, self.facc1);
+            self.facold_beta = (self.beta * ln_e.max(LN_1E_4)).exp();
             let mut hnew = h / fac;
             if self.last_rejected {
                 hnew = hnew.min(h);
@@ -703,17 +711,11 @@ where
             .collect()
     };
     let a_rows: Vec<Vec<(usize, f64)>> = A.iter().map(|r| nonzero(r)).collect();
-    let b_row = nonzero(&B);
-    let (e3_row, e5_row) = (nonzero(&E3), nonzero(&E5));
     let d_rows: Vec<Vec<(usize, f64)>> = D.iter().map(|r| nonzero(r)).collect();
+    let atol: Vec<f64> = (0..n).map(|j| opts.atol(j)).collect();
+    // x + h Σ a_sr k_r, as Hairer writes it: one rounding of h per component.
     let stage = |s: usize, k: &[V], x: &V, h: f64, tmp: &mut V| {
-        tmp.as_mut().copy_from_slice(x.as_ref());
-        for &(r, a) in &a_rows[s] {
-            let ha = h * a;
-            for (t, kr) in tmp.as_mut().iter_mut().zip(k[r].as_ref()) {
-                *t += ha * kr;
-            }
-        }
+        combine(tmp.as_mut(), x.as_ref(), h, &a_rows[s], k);
     };
     loop {
         if stats.accepted + stats.rejected >= opts.max_steps {
@@ -729,32 +731,33 @@ where
         if last {
             h = t_end - t;
         }
-        for s in 1..12 {
-            stage(s, &k, &x, h, &mut tmp);
-            call(
-                &mut f,
-                t + C[s] * h,
-                tmp.as_ref(),
-                k[s].as_mut(),
-                &mut stats,
-            )?;
+        // Stages 1..11 with the tableau's rows as constants, so that each
+        // sum is unrolled over its nonzero coefficients only.
+        macro_rules! stages {
+            ($($s:literal)*) => {$(
+                {
+                    let ks: &[V; 16] = k.as_slice().try_into().expect("16 stages");
+                    stage_const::<V, $s>(tmp.as_mut(), x.as_ref(), h, ks);
+                }
+                call(&mut f, t + C[$s] * h, tmp.as_ref(), k[$s].as_mut(), &mut stats)?;
+            )*};
         }
-        xnew.as_mut().copy_from_slice(x.as_ref());
-        for &(r, b) in &b_row {
-            let hb = h * b;
-            for (y, kr) in xnew.as_mut().iter_mut().zip(k[r].as_ref()) {
-                *y += hb * kr;
-            }
+        stages!(1 2 3 4 5 6 7 8 9 10 11);
+        {
+            let ks: &[V; 16] = k.as_slice().try_into().expect("16 stages");
+            combine_const::<V, 12>(xnew.as_mut(), x.as_ref(), h, &B, ks);
         }
         call(&mut f, t + h, xnew.as_ref(), k[12].as_mut(), &mut stats)?;
         // err = |h| · ‖e5‖² / sqrt(n (‖e5‖² + 0.01 ‖e3‖²)), in the scaled norm.
         let (mut e5, mut e3) = (0.0, 0.0);
+        let ks: &[V; 16] = k.as_slice().try_into().expect("16 stages");
         for j in 0..n {
-            let sk = opts.atol(j) + opts.rtol * x[j].abs().max(xnew[j].abs());
-            let a5: f64 = e5_row.iter().map(|&(r, c)| c * k[r][j]).sum();
-            let a3: f64 = e3_row.iter().map(|&(r, c)| c * k[r][j]).sum();
-            e5 += (a5 / sk) * (a5 / sk);
-            e3 += (a3 / sk) * (a3 / sk);
+            let sk = atol[j] + opts.rtol * x[j].abs().max(xnew[j].abs());
+            let (a5, a3) = (dot_const(&E5, ks, j), dot_const(&E3, ks, j));
+            let inv = 1.0 / sk;
+            let (s5, s3) = (a5 * inv, a3 * inv);
+            e5 += s5 * s5;
+            e3 += s3 * s3;
         }
         let denom = e5 + 0.01 * e3;
         let e = if denom > 0.0 {
@@ -796,12 +799,11 @@ where
             dense.r[1][j] = dy;
             dense.r[2][j] = h * k[0][j] - dy;
             dense.r[3][j] = 2.0 * dy - h * (k[12][j] + k[0][j]);
-            for (m, drow) in d_rows.iter().enumerate() {
-                dense.r[4 + m][j] = if opts.dense_output {
-                    h * drow.iter().map(|&(r, c)| c * k[r][j]).sum::<f64>()
-                } else {
-                    0.0
-                };
+            // Without dense output the higher rows stay zero from the start.
+            if opts.dense_output {
+                for (m, drow) in d_rows.iter().enumerate() {
+                    dense.r[4 + m][j] = h * drow.iter().map(|&(r, c)| c * k[r][j]).sum::<f64>();
+                }
             }
         }
         dense.t0 = t;
@@ -814,6 +816,64 @@ where
             return Ok(stats);
         }
         h = hnew.min(opts.max_step);
+    }
+}
+
+/// Σ_r c_r k_r[j] over a constant row `c` of 13 (unrolled, zeros dropped).
+#[inline(always)]
+fn dot_const<V: State>(c: &[f64; 13], k: &[V; 16], j: usize) -> f64 {
+    let mut acc = 0.0;
+    for r in 0..13 {
+        if c[r] != 0.0 {
+            acc += c[r] * k[r][j];
+        }
+    }
+    acc
+}
+
+/// out = x + h Σ_r A[S][r] k_r for DOP853 stage `S`.
+#[inline(always)]
+fn stage_const<V: State, const S: usize>(out: &mut [f64], x: &[f64], h: f64, k: &[V; 16]) {
+    combine_const::<V, S>(out, x, h, &dop853_tableau::A[S], k);
+}
+
+/// out = x + h Σ_{r<R} c_r k_r with `c` a constant row: the loop over r
+/// has a constant trip count and constant coefficients, so the compiler
+/// unrolls it and drops the zeros.
+#[inline(always)]
+fn combine_const<V: State, const R: usize>(
+    out: &mut [f64],
+    x: &[f64],
+    h: f64,
+    c: &[f64],
+    k: &[V; 16],
+) {
+    out.fill(0.0);
+    for r in 0..R {
+        let cr = c[r];
+        if cr != 0.0 {
+            for (o, kr) in out.iter_mut().zip(k[r].as_ref()) {
+                *o += cr * kr;
+            }
+        }
+    }
+    for (o, xj) in out.iter_mut().zip(x) {
+        *o = xj + h * *o;
+    }
+}
+
+/// out = x + h Σ c_r k_r over the nonzero coefficients, as Hairer writes
+/// it; the sum runs over whole vectors so that it vectorizes.
+#[inline(always)]
+fn combine<V: State>(out: &mut [f64], x: &[f64], h: f64, coefs: &[(usize, f64)], k: &[V]) {
+    out.fill(0.0);
+    for &(r, c) in coefs {
+        for (o, kr) in out.iter_mut().zip(k[r].as_ref()) {
+            *o += c * kr;
+        }
+    }
+    for (o, xj) in out.iter_mut().zip(x) {
+        *o = xj + h * *o;
     }
 }
 
