@@ -9,6 +9,8 @@
 
 use std::fmt;
 
+#[cfg(feature = "diffsol")]
+pub mod implicit;
 mod trajectory;
 
 pub use trajectory::{Trajectory, energy_drift};
@@ -78,6 +80,9 @@ pub enum IntegrateError<E> {
     TooManySteps { t: f64, steps: usize },
     /// Invalid input: a non-finite or inconsistent argument.
     InvalidInput(&'static str),
+    /// The implicit solver gave up (its own message): the Newton iteration
+    /// kept failing, or its step size collapsed.
+    SolverFailed(String),
 }
 
 impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
@@ -93,6 +98,7 @@ impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
                 write!(f, "too many steps ({steps}) before t = {t}")
             }
             IntegrateError::InvalidInput(what) => write!(f, "invalid input: {what}"),
+            IntegrateError::SolverFailed(why) => write!(f, "the implicit solver failed: {why}"),
         }
     }
 }
