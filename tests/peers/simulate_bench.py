@@ -12,8 +12,11 @@ back to back in one run on this machine:
 
   1. sinew, generated Rust + DOP853:
        cargo run --release -q -p sinew-examples --bin simulate_seed -- 1e-10 50
-     (its JSON line: median wall of 50 runs, the rhs alone at the visited
-     states, drift measured at the accepted steps, no dense output).
+     (its JSON line: median wall of 50 runs, the rhs time as the wall minus a
+     replay of the same steps with recorded derivatives (interleaved), the
+     drift measured at the accepted steps in a separate untimed run, no
+     dense output).  The same CLI run with --backend c (the generated C,
+     compiled and loaded) is path 2b.
   2. sinew CLI (compiled tape):
        target/release/sinew simulate examples/models/sphere_muscle.rs
            --rtol 1e-10 --atol 1e-10 --out target/peers-sim/cli
@@ -122,13 +125,13 @@ CLI_LINE = re.compile(
     r"max relative energy drift (?P<drift>[0-9.eE+-]+), (?P<ms>[0-9.]+) ms")
 
 
-def bench_sinew_cli(runs):
+def bench_sinew_cli(runs, backend="tape"):
     run(["cargo", "build", "--release", "--bin", "sinew"])
     exe = os.path.join(ROOT, "target", "release", "sinew")
-    outdir = os.path.join(BUILD, "cli")
+    outdir = os.path.join(BUILD, "cli-" + backend)
     os.makedirs(outdir, exist_ok=True)
     cmd = [exe, "simulate", MODEL, "--rtol", "%g" % TOL, "--atol", "%g" % TOL,
-           "--out", outdir]
+           "--backend", backend, "--out", outdir]
     printed, proc = [], []
     m = None
     for _ in range(runs):
@@ -149,8 +152,8 @@ def bench_sinew_cli(runs):
                 wall_max=max(printed), proc_ms=statistics.median(proc) * 1e3,
                 t_last=float(last["t"]), xf=xf, runs=runs,
                 line=m.group(0),
-                cmd="target/release/sinew simulate %s --rtol %g --atol %g --out %s"
-                % (MODEL, TOL, TOL, os.path.relpath(outdir, ROOT)))
+                cmd="target/release/sinew simulate %s --rtol %g --atol %g --backend %s --out %s"
+                % (MODEL, TOL, TOL, backend, os.path.relpath(outdir, ROOT)))
 
 
 # --------------------------------------------------------------------------
@@ -412,6 +415,7 @@ def main():
     t_start = time.perf_counter()
     rust = bench_sinew_rust()
     cli = bench_sinew_cli(args.cli_runs)
+    cli_c = bench_sinew_cli(args.cli_runs, "c")
     cas = bench_casadi(args.reps)
     sci = bench_scipy(args.reps)
     t_total = time.perf_counter() - t_start
@@ -430,7 +434,7 @@ def main():
     out.append(hdr)
     out.append("-" * (len(hdr) + 40))
     out.append("%-44s %10.3f %9d %10.2e   %d steps (%d rejected), median of 50, "
-               "rhs alone %.3f ms" % (
+               "rhs %.3f ms (wall - replay)" % (
                    "sinew generated Rust + DOP853", rust["wall_ms"],
                    rust["rhs_evaluations"], rust["energy_drift"], rust["steps"],
                    rust["rejected"], rust["rhs_ms"]))
@@ -439,6 +443,11 @@ def main():
                    "sinew CLI (compiled tape) + DOP853", cli["wall_ms"], cli["nfev"],
                    cli["drift"], cli["steps"], cli["rejected"], cli["runs"],
                    cli["wall_min"], cli["wall_max"], cli["proc_ms"]))
+    out.append("%-44s %10.3f %9d %10.2e   %d steps (%d rejected), median of %d "
+               "printed (%.1f..%.1f); whole process %.1f ms with the C compile" % (
+                   "sinew CLI --backend c (compiled C) + DOP853", cli_c["wall_ms"],
+                   cli_c["nfev"], cli_c["drift"], cli_c["steps"], cli_c["rejected"],
+                   cli_c["runs"], cli_c["wall_min"], cli_c["wall_max"], cli_c["proc_ms"]))
     for v in cas["variants"]:
         note = "%d steps (%d err fails), median of %d (%.2f..%.2f), in rhs %.2f ms" % (
             v["nsteps"], v["netfails"], args.reps, v["wall_min"], v["wall_max"],
@@ -476,21 +485,23 @@ def main():
                                        sci["nfev"] / rust["rhs_evaluations"]))
     out.append("  sinew CLI (tape)           / sinew generated Rust: %7.1f x" % (
         cli["wall_ms"] / w))
+    out.append("  sinew CLI (C backend)      / sinew generated Rust: %7.1f x" % (
+        cli_c["wall_ms"] / w))
     out.append("  CasADi cvodes (functional) / sinew CLI:            %7.2f x" % (
         casf["wall_ms"] / cli["wall_ms"]))
     out.append("  SciPy DOP853               / sinew CLI:            %7.2f x" % (
         sci["wall_ms"] / cli["wall_ms"]))
     over = rust["wall_ms"] - rust["rhs_ms"]
     out.append("")
-    out.append("sinew generated Rust: integrator overhead (wall - rhs alone) = %.3f ms = "
+    out.append("sinew generated Rust: integrator overhead (replay) = %.3f ms = "
                "%.1f %% of wall (%.3f x the rhs time, as printed: %.3f); "
                "%.0f ns per rhs evaluation, %.0f ns overhead per step" % (
                    over, 100 * over / w, over / rust["rhs_ms"],
                    rust["integrator_overhead_vs_rhs"],
                    rust["rhs_ms"] * 1e6 / rust["rhs_evaluations"],
                    over * 1e6 / (rust["steps"] + rust["rejected"])))
-    out.append("  (its timed loop also evaluates the energy after every accepted step "
-               "for the drift; that is counted as overhead)")
+    out.append("  (rhs time = wall - replay: the same run replayed with the recorded "
+               "derivatives, interleaved with the real runs)")
     s_over = sci["wall_ms"] - sci["rhs_ms"]
     out.append("SciPy: rhs wrapper (ctypes) %.2f ms = %.1f %% of wall, %.2f us per call; "
                "integrator %.2f ms" % (sci["rhs_ms"], 100 * sci["rhs_ms"] / sci["wall_ms"],
