@@ -180,10 +180,17 @@ int main(void) {{
         double x, s, c;
         uint64_t sb, cb;
         memcpy(&x, &X[i], sizeof x);
+        double x2, s2, c2, s1, c1;
         sphere_muscle_sincos(x, &s, &c);
         memcpy(&sb, &s, sizeof sb);
         memcpy(&cb, &c, sizeof cb);
         printf("%016llx %016llx\n", (unsigned long long)sb, (unsigned long long)cb);
+        /* The two-lane kernel, with this angle in either lane. */
+        memcpy(&x2, &X[(i + 1) % (sizeof X / sizeof X[0])], sizeof x2);
+        sphere_muscle_sincos2(x, x2, &s1, &c1, &s2, &c2);
+        if (memcmp(&s1, &s, 8) != 0 || memcmp(&c1, &c, 8) != 0) return 3;
+        sphere_muscle_sincos2(x2, x, &s2, &c2, &s1, &c1);
+        if (memcmp(&s1, &s, 8) != 0 || memcmp(&c1, &c, 8) != 0) return 4;
     }}
     return 0;
 }}
@@ -209,7 +216,14 @@ int main(void) {{
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let out = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
+    let run = Command::new(&exe).output().unwrap();
+    // NaN lanes compare by bits too; a NaN argument gives libm's NaN in both.
+    assert!(
+        run.status.success(),
+        "the two-lane kernel disagrees with the one-lane kernel ({:?})",
+        run.status
+    );
+    let out = String::from_utf8(run.stdout).unwrap();
     let lines: Vec<&str> = out.lines().collect();
     assert_eq!(lines.len(), xs.len());
     for (x, line) in xs.iter().zip(lines) {

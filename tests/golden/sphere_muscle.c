@@ -56,6 +56,57 @@ static inline void sphere_muscle_sincos(double x, double *s, double *c) {
 #endif
 }
 
+/* Two angles at once: the same arithmetic per lane as the function above. */
+static inline void sphere_muscle_sincos2(double x0, double x1, double *s0, double *c0, double *s1, double *c1) {
+#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
+    sphere_muscle_sincos(x0, s0, c0);
+    sphere_muscle_sincos(x1, s1, c1);
+#else
+    const double REDUCE_LIMIT = 823549.0;
+    const double TINY = 1.4901161193847656e-8;
+    const double TWO_OVER_PI = 0.6366197723675814;
+    const double ROUND = 6755399441055744.0;
+    const double P1 = 1.5707963267341256;
+    const double P2 = 6.077100506303966e-11;
+    const double P3 = 2.0222662487111665e-21;
+    const double P4 = 8.4784276603689e-32;
+    static const double S[6] = {-0.16666666666666666, 0.008333333333330948, -0.00019841269836756774, 2.7557316101617874e-6, -2.505113165023518e-8, 1.5918115263265974e-10};
+    static const double C[6] = {0.041666666666666664, -0.0013888888888887398, 2.480158729876456e-5, -2.7557317271145144e-7, 2.087614614655861e-9, -1.1382623647474604e-11};
+    const double x[2] = {x0, x1};
+    double y[2], k[2], r[2], z[2], z2[2], z4[2], sr[2], h[2], wz[2], cr[2], s[2], c[2];
+    uint64_t n[2], sb[2], cb[2], odd[2], sin_bits[2], cos_bits[2];
+    int l;
+    for (l = 0; l < 2; ++l) y[l] = x[l] * TWO_OVER_PI + ROUND;
+    for (l = 0; l < 2; ++l) k[l] = y[l] - ROUND;
+    memcpy(n, y, sizeof n);
+    for (l = 0; l < 2; ++l) r[l] = (((x[l] - k[l] * P1) - k[l] * P2) - k[l] * P3) - k[l] * P4;
+    for (l = 0; l < 2; ++l) z[l] = r[l] * r[l];
+    for (l = 0; l < 2; ++l) z2[l] = z[l] * z[l];
+    for (l = 0; l < 2; ++l) z4[l] = z2[l] * z2[l];
+    for (l = 0; l < 2; ++l) sr[l] = r[l] + (r[l] * z[l]) * ((S[0] + z[l] * S[1]) + z2[l] * (S[2] + z[l] * S[3]) + z4[l] * (S[4] + z[l] * S[5]));
+    for (l = 0; l < 2; ++l) h[l] = 0.5 * z[l];
+    for (l = 0; l < 2; ++l) wz[l] = 1.0 - h[l];
+    for (l = 0; l < 2; ++l) cr[l] = wz[l] + (((1.0 - wz[l]) - h[l]) + z2[l] * ((C[0] + z[l] * C[1]) + z2[l] * (C[2] + z[l] * C[3]) + z4[l] * (C[4] + z[l] * C[5])));
+    memcpy(sb, sr, sizeof sb);
+    memcpy(cb, cr, sizeof cb);
+    for (l = 0; l < 2; ++l) odd[l] = (uint64_t)0 - (n[l] & 1);
+    for (l = 0; l < 2; ++l) sin_bits[l] = ((cb[l] & odd[l]) | (sb[l] & ~odd[l])) ^ ((n[l] & 2) << 62);
+    for (l = 0; l < 2; ++l) cos_bits[l] = ((sb[l] & odd[l]) | (cb[l] & ~odd[l])) ^ (((n[l] + 1) & 2) << 62);
+    memcpy(s, sin_bits, sizeof s);
+    memcpy(c, cos_bits, sizeof c);
+    for (l = 0; l < 2; ++l) {
+        if (!(fabs(x[l]) >= TINY && fabs(x[l]) <= REDUCE_LIMIT)) {
+            s[l] = sin(x[l]);
+            c[l] = cos(x[l]);
+        }
+    }
+    *s0 = s[0];
+    *c0 = c[0];
+    *s1 = s[1];
+    *c1 = c[1];
+#endif
+}
+
 static inline double sphere_muscle_sin(double x) {
     double s, c;
     sphere_muscle_sincos(x, &s, &c);
@@ -102,10 +153,8 @@ int sphere_muscle_mass_matrix(const double *SPHERE_MUSCLE_RESTRICT q, const doub
 }
 
 int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT q, const double *SPHERE_MUSCLE_RESTRICT qd, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT f) {
-    double t0, t1;
-    sphere_muscle_sincos(q[0], &t0, &t1);
-    double t2, t3;
-    sphere_muscle_sincos(q[1], &t2, &t3);
+    double t0, t1, t2, t3;
+    sphere_muscle_sincos2(q[0], q[1], &t0, &t1, &t2, &t3);
     const double t4 = c[1] * t0 * t3;
     const double t5 = c[1] * t0 * t2;
     const double t6 = c[1] * t1;
@@ -134,10 +183,8 @@ int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT q, const double *
 
 int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT xdot) {
     (void)t;
-    double t0, t1;
-    sphere_muscle_sincos(x[0], &t0, &t1);
-    double t2, t3;
-    sphere_muscle_sincos(x[1], &t2, &t3);
+    double t0, t1, t2, t3;
+    sphere_muscle_sincos2(x[0], x[1], &t0, &t1, &t2, &t3);
     const double t4 = c[1] * t0 * t3;
     const double t5 = c[1] * t0 * t2;
     const double t6 = c[1] * t1;
@@ -179,10 +226,8 @@ int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const do
 }
 
 double sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c) {
-    double t0, t1;
-    sphere_muscle_sincos(x[0], &t0, &t1);
-    double t2, t3;
-    sphere_muscle_sincos(x[1], &t2, &t3);
+    double t0, t1, t2, t3;
+    sphere_muscle_sincos2(x[0], x[1], &t0, &t1, &t2, &t3);
     const double t4 = c[1] * t0 * t3;
     const double t5 = c[1] * t0 * t2;
     const double t6 = c[1] * t1;
@@ -197,10 +242,8 @@ double sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double
 }
 
 int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT y) {
-    double t0, t1;
-    sphere_muscle_sincos(x[0], &t0, &t1);
-    double t2, t3;
-    sphere_muscle_sincos(x[1], &t2, &t3);
+    double t0, t1, t2, t3;
+    sphere_muscle_sincos2(x[0], x[1], &t0, &t1, &t2, &t3);
     const double t4 = c[1] * t0 * t3;
     const double t5 = c[1] * t0 * t2;
     const double t6 = c[1] * t1;

@@ -82,7 +82,7 @@ impl SphereMuscle {
     #[inline]
     pub fn mass_matrix(q: &[f64; 2], c: &[f64; 15]) -> Result<[f64; 4], ::sinew::Error> {
         let mut m: [f64; 4] = [0.0; 4];
-        let t0 = Self::sincos(q[0]).0;
+        let t0 = Self::sincos([q[0]])[0].0;
         m[0] = c[0];
         m[1] = 0.0;
         m[2] = 0.0;
@@ -100,8 +100,7 @@ impl SphereMuscle {
         c: &[f64; 15],
     ) -> Result<[f64; 2], ::sinew::Error> {
         let mut f: [f64; 2] = [0.0; 2];
-        let (t0, t1) = Self::sincos(q[0]);
-        let (t2, t3) = Self::sincos(q[1]);
+        let [(t0, t1), (t2, t3)] = Self::sincos([q[0], q[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
@@ -140,8 +139,7 @@ impl SphereMuscle {
         c: &[f64; 15],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut xdot: [f64; 4] = [0.0; 4];
-        let (t0, t1) = Self::sincos(x[0]);
-        let (t2, t3) = Self::sincos(x[1]);
+        let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
@@ -189,8 +187,7 @@ impl SphereMuscle {
     /// T + V.
     #[inline]
     pub fn energy(x: &[f64; 4], c: &[f64; 15]) -> f64 {
-        let (t0, t1) = Self::sincos(x[0]);
-        let (t2, t3) = Self::sincos(x[1]);
+        let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
@@ -210,8 +207,7 @@ impl SphereMuscle {
     #[inline]
     pub fn outputs(x: &[f64; 4], c: &[f64; 15]) -> Result<[f64; 1], ::sinew::Error> {
         let mut y: [f64; 1] = [0.0; 1];
-        let (t0, t1) = Self::sincos(x[0]);
-        let (t2, t3) = Self::sincos(x[1]);
+        let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
@@ -254,13 +250,15 @@ impl SphereMuscle {
         }
         Ok(())
     }
-    /// sin(x) and cos(x) together, inlined instead of two libm calls.
+    /// sin and cos of each of `L` angles, inlined instead of libm calls.
     ///
     /// The argument is reduced by π/2 (Cody–Waite, π/2 in four pieces whose
     /// first three have 33 significant bits, so k·Pᵢ is exact for |k| ≤ 2²⁰)
     /// and both kernels are near-minimax polynomials on [−π/4, π/4], evaluated
     /// in Estrin form for a short dependency chain. The quadrant is applied
-    /// with bit operations, without branches. Results are within 2 ulp of
+    /// with bit operations, without branches, and every lane runs the same
+    /// arithmetic, so each angle gets the same bits however many are computed
+    /// together. Results are within 2 ulp of
     /// glibc's sin and cos for 2⁻²⁶ ≤ |x| ≤ 823549 (2¹⁹·π/2); outside that
     /// range, and for NaN and infinities, libm is called.
     #[inline]
@@ -269,7 +267,7 @@ impl SphereMuscle {
         clippy::excessive_precision,
         clippy::unreadable_literal
     )]
-    fn sincos(x: f64) -> (f64, f64) {
+    fn sincos<const L: usize>(x: [f64; L]) -> [(f64, f64); L] {
         const REDUCE_LIMIT: f64 = 823549.0;
         const TINY: f64 = 1.4901161193847656e-8;
         const TWO_OVER_PI: f64 = 0.6366197723675814;
@@ -294,32 +292,38 @@ impl SphereMuscle {
             2.087614614655861e-9,
             -1.1382623647474604e-11,
         ];
-        let a = x.abs();
-        if !(TINY..=REDUCE_LIMIT).contains(&a) {
-            return (x.sin(), x.cos());
+        let mut out = [(0.0, 0.0); L];
+        for (o, &x) in out.iter_mut().zip(&x) {
+            let y = x * TWO_OVER_PI + ROUND;
+            let n = y.to_bits();
+            let k = y - ROUND;
+            let r = (((x - k * P1) - k * P2) - k * P3) - k * P4;
+            let z = r * r;
+            let z2 = z * z;
+            let z4 = z2 * z2;
+            let s = r
+                + (r * z)
+                    * ((S[0] + z * S[1]) + z2 * (S[2] + z * S[3])
+                        + z4 * (S[4] + z * S[5]));
+            let h = 0.5 * z;
+            let w = 1.0 - h;
+            let c = w
+                + (((1.0 - w) - h)
+                    + z2
+                        * ((C[0] + z * C[1]) + z2 * (C[2] + z * C[3])
+                            + z4 * (C[4] + z * C[5])));
+            let odd = 0u64.wrapping_sub(n & 1);
+            let (sb, cb) = (s.to_bits(), c.to_bits());
+            let sin = ((cb & odd) | (sb & !odd)) ^ ((n & 2) << 62);
+            let cos = ((sb & odd) | (cb & !odd)) ^ ((n.wrapping_add(1) & 2) << 62);
+            *o = (f64::from_bits(sin), f64::from_bits(cos));
         }
-        let y = x * TWO_OVER_PI + ROUND;
-        let n = y.to_bits();
-        let k = y - ROUND;
-        let r = (((x - k * P1) - k * P2) - k * P3) - k * P4;
-        let z = r * r;
-        let z2 = z * z;
-        let z4 = z2 * z2;
-        let s = r
-            + (r * z)
-                * ((S[0] + z * S[1]) + z2 * (S[2] + z * S[3]) + z4 * (S[4] + z * S[5]));
-        let h = 0.5 * z;
-        let w = 1.0 - h;
-        let c = w
-            + (((1.0 - w) - h)
-                + z2
-                    * ((C[0] + z * C[1]) + z2 * (C[2] + z * C[3])
-                        + z4 * (C[4] + z * C[5])));
-        let odd = 0u64.wrapping_sub(n & 1);
-        let (sb, cb) = (s.to_bits(), c.to_bits());
-        let sin = ((cb & odd) | (sb & !odd)) ^ ((n & 2) << 62);
-        let cos = ((sb & odd) | (cb & !odd)) ^ ((n.wrapping_add(1) & 2) << 62);
-        (f64::from_bits(sin), f64::from_bits(cos))
+        for (o, &x) in out.iter_mut().zip(&x) {
+            if !(TINY..=REDUCE_LIMIT).contains(&x.abs()) {
+                *o = (x.sin(), x.cos());
+            }
+        }
+        out
     }
 }
 impl ::sinew::StaticSystem<2, 4, 10, 15, 1> for SphereMuscle {}

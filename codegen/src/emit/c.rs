@@ -220,18 +220,7 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
     w.line("*s = sin(x);");
     w.line("*c = cos(x);");
     w.directive("#else");
-    for (cname, values) in &constants {
-        let v: Vec<String> = values.iter().map(|v| float_literal(*v)).collect();
-        if values.len() == 1 {
-            w.line(format!("const double {cname} = {};", v[0]));
-        } else {
-            w.line(format!(
-                "static const double {cname}[{}] = {{{}}};",
-                v.len(),
-                v.join(", ")
-            ));
-        }
-    }
+    kernel_constants(w, &constants);
     w.line("const double a = fabs(x);");
     w.open("if (!(a >= TINY && a <= REDUCE_LIMIT))");
     w.line("*s = sin(x);");
@@ -262,6 +251,10 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
     w.line("memcpy(c, &cos_bits, sizeof cos_bits);");
     w.directive("#endif");
     w.close("");
+    if super::uses_sin_cos_pairs(p) {
+        w.blank();
+        sincos2_kernel(w, p, &constants);
+    }
     for (f, pick) in [(Func::Sin, "s"), (Func::Cos, "c")] {
         if p.calls(f) {
             let fname = c_func(f);
@@ -273,6 +266,90 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
             w.close("");
         }
     }
+}
+
+/// The kernel's constants as locals of a C function.
+fn kernel_constants(w: &mut SourceWriter, constants: &[(String, Vec<f64>)]) {
+    for (cname, values) in constants {
+        let v: Vec<String> = values.iter().map(|v| float_literal(*v)).collect();
+        if values.len() == 1 {
+            w.line(format!("const double {cname} = {};", v[0]));
+        } else {
+            w.line(format!(
+                "static const double {cname}[{}] = {{{}}};",
+                v.len(),
+                v.join(", ")
+            ));
+        }
+    }
+}
+
+/// The kernel on two angles at once, lane by lane in loops of two that the
+/// compiler turns into vector instructions; each lane gets the bits of
+/// `<model>_sincos`.
+fn sincos2_kernel(w: &mut SourceWriter, p: &Program, constants: &[(String, Vec<f64>)]) {
+    let name = &p.model_name;
+    w.line("/* Two angles at once: the same arithmetic per lane as the function above. */");
+    w.open(format!(
+        "static inline void {name}_sincos2(double x0, double x1, double *s0, double *c0, double *s1, double *c1)"
+    ));
+    w.directive("#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0");
+    w.line(format!("{name}_sincos(x0, s0, c0);"));
+    w.line(format!("{name}_sincos(x1, s1, c1);"));
+    w.directive("#else");
+    kernel_constants(w, constants);
+    w.line("const double x[2] = {x0, x1};");
+    w.line("double y[2], k[2], r[2], z[2], z2[2], z4[2], sr[2], h[2], wz[2], cr[2], s[2], c[2];");
+    w.line("uint64_t n[2], sb[2], cb[2], odd[2], sin_bits[2], cos_bits[2];");
+    w.line("int l;");
+    let lanes = |w: &mut SourceWriter, body: &str| {
+        w.line(format!("for (l = 0; l < 2; ++l) {body}"));
+    };
+    lanes(w, "y[l] = x[l] * TWO_OVER_PI + ROUND;");
+    lanes(w, "k[l] = y[l] - ROUND;");
+    w.line("memcpy(n, y, sizeof n);");
+    lanes(
+        w,
+        "r[l] = (((x[l] - k[l] * P1) - k[l] * P2) - k[l] * P3) - k[l] * P4;",
+    );
+    lanes(w, "z[l] = r[l] * r[l];");
+    lanes(w, "z2[l] = z[l] * z[l];");
+    lanes(w, "z4[l] = z2[l] * z2[l];");
+    lanes(
+        w,
+        "sr[l] = r[l] + (r[l] * z[l]) * ((S[0] + z[l] * S[1]) + z2[l] * (S[2] + z[l] * S[3]) + z4[l] * (S[4] + z[l] * S[5]));",
+    );
+    lanes(w, "h[l] = 0.5 * z[l];");
+    lanes(w, "wz[l] = 1.0 - h[l];");
+    lanes(
+        w,
+        "cr[l] = wz[l] + (((1.0 - wz[l]) - h[l]) + z2[l] * ((C[0] + z[l] * C[1]) + z2[l] * (C[2] + z[l] * C[3]) + z4[l] * (C[4] + z[l] * C[5])));",
+    );
+    w.line("memcpy(sb, sr, sizeof sb);");
+    w.line("memcpy(cb, cr, sizeof cb);");
+    lanes(w, "odd[l] = (uint64_t)0 - (n[l] & 1);");
+    lanes(
+        w,
+        "sin_bits[l] = ((cb[l] & odd[l]) | (sb[l] & ~odd[l])) ^ ((n[l] & 2) << 62);",
+    );
+    lanes(
+        w,
+        "cos_bits[l] = ((sb[l] & odd[l]) | (cb[l] & ~odd[l])) ^ (((n[l] + 1) & 2) << 62);",
+    );
+    w.line("memcpy(s, sin_bits, sizeof s);");
+    w.line("memcpy(c, cos_bits, sizeof c);");
+    w.open("for (l = 0; l < 2; ++l)");
+    w.open("if (!(fabs(x[l]) >= TINY && fabs(x[l]) <= REDUCE_LIMIT))");
+    w.line("s[l] = sin(x[l]);");
+    w.line("c[l] = cos(x[l]);");
+    w.close("");
+    w.close("");
+    w.line("*s0 = s[0];");
+    w.line("*c0 = c[0];");
+    w.line("*s1 = s[1];");
+    w.line("*c1 = c[1];");
+    w.directive("#endif");
+    w.close("");
 }
 
 /// The C name of the array that holds `input` in a function of `kind`.
@@ -354,7 +431,20 @@ fn function(w: &mut SourceWriter, p: &Program, f: &Function) {
     }
     let out = out_name(f.kind);
     let pr = |e: &Expr| expr(p, f.kind, e, 0);
-    for s in &f.stmts {
+    for item in super::printed(p, &f.stmts) {
+        let s = match item {
+            super::Printed::SinCosPair([(s0, c0, a0), (s1, c1, a1)]) => {
+                w.line(format!("double t{s0}, t{c0}, t{s1}, t{c1};"));
+                w.line(format!(
+                    "{}_sincos2({}, {}, &t{s0}, &t{c0}, &t{s1}, &t{c1});",
+                    p.model_name,
+                    pr(a0),
+                    pr(a1)
+                ));
+                continue;
+            }
+            super::Printed::One(s) => s,
+        };
         match s {
             Stmt::Let { var, value } => w.line(format!("const double t{var} = {};", pr(value))),
             Stmt::SinCos { sin, cos, arg } => {

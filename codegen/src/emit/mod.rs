@@ -11,11 +11,73 @@ mod writer;
 
 pub use writer::SourceWriter;
 
+use crate::optimize::{Expr, Program, Stmt};
+use crate::trig::Trig;
+
 /// The version written into generated files and the C version macro.
 pub const SINEW_VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// Bumped when the generated C ABI (signatures, array layouts) changes.
 pub const ABI_VERSION: u32 = 1;
+
+/// A function's statements as the backends print them: with the sin/cos
+/// kernel, two adjacent independent [`Stmt::SinCos`] become one two-lane
+/// call, which computes the same bits faster.
+pub(crate) enum Printed<'a> {
+    One(&'a Stmt),
+    SinCosPair([(u32, u32, &'a Expr); 2]),
+}
+
+pub(crate) fn printed<'a>(p: &Program, stmts: &'a [Stmt]) -> Vec<Printed<'a>> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < stmts.len() {
+        if p.trig == Trig::Kernel
+            && let (
+                Stmt::SinCos { sin, cos, arg },
+                Some(Stmt::SinCos {
+                    sin: s2,
+                    cos: c2,
+                    arg: a2,
+                }),
+            ) = (&stmts[i], stmts.get(i + 1))
+            && !reads_var(a2, *sin)
+            && !reads_var(a2, *cos)
+        {
+            out.push(Printed::SinCosPair([(*sin, *cos, arg), (*s2, *c2, a2)]));
+            i += 2;
+            continue;
+        }
+        out.push(Printed::One(&stmts[i]));
+        i += 1;
+    }
+    out
+}
+
+/// Whether any function prints a two-lane sin/cos call.
+pub(crate) fn uses_sin_cos_pairs(p: &Program) -> bool {
+    p.functions.iter().any(|f| {
+        printed(p, &f.stmts)
+            .iter()
+            .any(|s| matches!(s, Printed::SinCosPair(_)))
+    })
+}
+
+fn reads_var(e: &Expr, v: u32) -> bool {
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        match e {
+            Expr::Var(w) if *w == v => return true,
+            Expr::Input(_) | Expr::Var(_) | Expr::Lit(_) => {}
+            Expr::Sum(ts) => stack.extend(ts.iter().map(|t| &t.1)),
+            Expr::Mul(fs) => stack.extend(fs),
+            Expr::Neg(a) | Expr::Sqrt(a) | Expr::Call(_, a) => stack.push(a),
+            Expr::Div(a, b) | Expr::Atan2(a, b) | Expr::Powf(a, b) => stack.extend([&**a, &**b]),
+            Expr::Select(c, a, b) => stack.extend([&**c, &**a, &**b]),
+        }
+    }
+    false
+}
 
 /// `sphere_muscle` → `SphereMuscle`.
 pub fn type_name(model: &str) -> String {

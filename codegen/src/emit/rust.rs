@@ -6,7 +6,7 @@
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use super::{SINEW_VERSION, type_name};
+use super::{Printed, SINEW_VERSION, printed, type_name};
 use crate::expr::Func;
 use crate::optimize::{
     CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt,
@@ -310,7 +310,16 @@ fn out_ident(kind: Kind) -> Ident {
 fn body(p: &Program, f: &Function) -> TokenStream {
     let out = out_ident(f.kind);
     let mut ts = TokenStream::new();
-    for s in &f.stmts {
+    for item in printed(p, &f.stmts) {
+        let s = match item {
+            Printed::SinCosPair([(s0, c0, a0), (s1, c1, a1)]) => {
+                let (s0, c0, s1, c1) = (var(s0), var(c0), var(s1), var(c1));
+                let (a0, a1) = (expr(p, f.kind, a0), expr(p, f.kind, a1));
+                ts.extend(quote!(let [(#s0, #c0), (#s1, #c1)] = Self::sincos([#a0, #a1]);));
+                continue;
+            }
+            Printed::One(s) => s,
+        };
         ts.extend(match s {
             Stmt::Let { var: v, value } => {
                 let (v, e) = (var(*v), expr(p, f.kind, value));
@@ -320,7 +329,7 @@ fn body(p: &Program, f: &Function) -> TokenStream {
                 let (s, c) = (var(*sin), var(*cos));
                 if p.trig == Trig::Kernel {
                     let a = expr(p, f.kind, arg);
-                    quote!(let (#s, #c) = Self::sincos(#a);)
+                    quote!(let [(#s, #c)] = Self::sincos([#a]);)
                 } else {
                     let a = wrap(p, f.kind, arg, 6);
                     quote!(let (#s, #c) = #a.sin_cos();)
@@ -500,9 +509,9 @@ fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
         Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
             let a = expr(p, kind, a);
             if *f == Func::Sin {
-                quote!(Self::sincos(#a).0)
+                quote!(Self::sincos([#a])[0].0)
             } else {
-                quote!(Self::sincos(#a).1)
+                quote!(Self::sincos([#a])[0].1)
             }
         }
         Expr::Call(f, a) => {

@@ -33,7 +33,13 @@ impl Trig {
 /// sin(x) and cos(x) as the generated code computes them with
 /// [`Trig::Kernel`].
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    sincos(x)
+    sincos([x])[0]
+}
+
+/// Two angles at once, as the generated code computes adjacent pairs; the
+/// same bits as two calls of [`sin_cos`].
+pub fn sin_cos2(x0: f64, x1: f64) -> [(f64, f64); 2] {
+    sincos([x0, x1])
 }
 
 /// The kernel's source, as the Rust backend copies it.
@@ -148,6 +154,23 @@ mod tests {
         for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let (s, c) = sin_cos(x);
             assert!(s.is_nan() && c.is_nan());
+        }
+    }
+
+    #[test]
+    fn two_lanes_give_the_bits_of_one() {
+        let xs: Vec<f64> = uniform(9)
+            .take(20_000)
+            .map(|u| u * 50.0)
+            .chain([0.0, 1e-9, 1e7, f64::INFINITY])
+            .collect();
+        for w in xs.windows(2) {
+            let [a, b] = sin_cos2(w[0], w[1]);
+            for (got, x) in [(a, w[0]), (b, w[1])] {
+                let want = sin_cos(x);
+                assert_eq!(got.0.to_bits(), want.0.to_bits(), "sin {x:e}");
+                assert_eq!(got.1.to_bits(), want.1.to_bits(), "cos {x:e}");
+            }
         }
     }
 
