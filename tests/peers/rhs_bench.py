@@ -44,8 +44,9 @@ variant is compared with the 200 points of tests/reference/sphere_muscle.json
 Operation counts are read from the generated C text of the rhs function
 (recursing into functions of the same file that it calls): binary +/-,
 unary -, *, /, sqrt, transcendental calls (sin, cos, acos, ...).  sinew's
-inlined sin/cos kernel (<model>_sincos, <model>_sin, <model>_cos, which
-replace libm's calls) counts as the sin and cos calls it replaces, exactly
+inlined sin/cos kernel (<model>_sincos, <model>_sincos2 for two angles,
+<model>_sin, <model>_cos, which replace libm's calls) counts as the sin and
+cos calls it replaces, exactly
 as the peers' libm calls count as one each.  pow(x, n) with an integer
 literal n counts as n-1 multiplications (gcc -O3 does turn pow(x, 2) into
 x*x); operations between two literals are skipped.  These are
@@ -314,11 +315,13 @@ def count_ops(funcs, name, _seen=None):
         prev = toks[i - 1] if i > 0 else ("op", ";")
         nxt = toks[i + 1] if i + 1 < len(toks) else ("op", ";")
         if kind == "id" and nxt[1] == "(":
-            kernel = re.search(r"_(sincos|sin|cos)$", val)
+            kernel = re.search(r"_(sincos2|sincos|sin|cos)$", val)
             if val in funcs and kernel:
                 # sinew's inlined replacement of libm's sin and cos: counted
-                # as the libm calls it replaces, like every peer's libm call.
-                for f in ("sin", "cos") if kernel.group(1) == "sincos" else (kernel.group(1),):
+                # as the libm calls it replaces, like every peer's libm call
+                # (sincos2 computes two angles).
+                replaced = {"sincos2": ("sin", "cos", "sin", "cos"), "sincos": ("sin", "cos")}
+                for f in replaced.get(kernel.group(1), (kernel.group(1),)):
                     c["transc"] += 1
                     c[f] += 1
             elif val in funcs and val not in _seen:
