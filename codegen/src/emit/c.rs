@@ -220,7 +220,7 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
     w.line("*s = sin(x);");
     w.line("*c = cos(x);");
     w.directive("#else");
-    kernel_constants(w, &constants);
+    kernel_constants(w, constants);
     w.line("const double a = fabs(x);");
     w.open("if (!(a >= TINY && a <= REDUCE_LIMIT))");
     w.line("*s = sin(x);");
@@ -253,7 +253,7 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
     w.close("");
     if super::uses_sin_cos_pairs(p) {
         w.blank();
-        sincos2_kernel(w, p, &constants);
+        sincos2_kernel(w, p, constants);
     }
     for (f, pick) in [(Func::Sin, "s"), (Func::Cos, "c")] {
         if p.calls(f) {

@@ -45,15 +45,21 @@ pub fn sin_cos2(x0: f64, x1: f64) -> [(f64, f64); 2] {
 /// The kernel's source, as the Rust backend copies it.
 pub(crate) const SINCOS_RUST: &str = include_str!("sincos.rs");
 
-/// The kernel as an associated function of a generated type.
-pub(crate) fn kernel_item() -> syn::ImplItemFn {
-    syn::parse_str(SINCOS_RUST).expect("sincos.rs is one function")
+/// The kernel's tokens, to become an associated function of a generated
+/// type (lexed, not parsed: the emitters only pass them on).
+pub(crate) fn kernel_tokens() -> proc_macro2::TokenStream {
+    SINCOS_RUST.parse().expect("sincos.rs lexes")
 }
 
 /// The kernel's named constants in source order: scalars and arrays, for
-/// the C backend.
-pub(crate) fn kernel_constants() -> Vec<(String, Vec<f64>)> {
-    let item = kernel_item();
+/// the C backend. Read once per process.
+pub(crate) fn kernel_constants() -> &'static [(String, Vec<f64>)] {
+    static CONSTANTS: std::sync::OnceLock<Vec<(String, Vec<f64>)>> = std::sync::OnceLock::new();
+    CONSTANTS.get_or_init(read_constants)
+}
+
+fn read_constants() -> Vec<(String, Vec<f64>)> {
+    let item: syn::ImplItemFn = syn::parse_str(SINCOS_RUST).expect("sincos.rs is one function");
     let mut out = Vec::new();
     for stmt in &item.block.stmts {
         let syn::Stmt::Item(syn::Item::Const(c)) = stmt else {
