@@ -1,11 +1,12 @@
 //! Integrators for ẋ = f(t, x): fixed-step RK4, and adaptive Dormand–Prince
-//! 5(4) with Hairer's PI step-size control and dense output.
+//! 5(4) and DOP853 with Hairer's PI step-size control and dense output.
 //!
 //! Work arrays are allocated once per run, never per step. The right-hand
 //! side is any `FnMut(t, x, ẋ) -> Result<(), E>`, so generated models, the
 //! CLI's tape and hand-written systems all plug in, each with its own error
-//! type. An implicit solver for stiff muscle dynamics would be a third
-//! function of the same shape. Re-exported by the runtime as `sinew::integrate`.
+//! type. For stiff muscle dynamics, [`implicit::bdf`] (feature `diffsol`)
+//! is a function of the same shape on diffsol's BDF method. Re-exported by
+//! the runtime as `sinew::integrate`.
 
 use std::fmt;
 
