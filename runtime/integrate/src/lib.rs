@@ -4,7 +4,7 @@
 //! Work arrays are allocated once per run, never per step. The right-hand
 //! side is any `FnMut(t, x, ẋ) -> Result<(), E>`, so generated models, the
 //! CLI's tape and hand-written systems all plug in, each with its own error
-//! type. For stiff muscle dynamics, [`implicit::bdf`] (feature `diffsol`)
+//! type. For stiff muscle dynamics, `implicit::bdf` (feature `diffsol`)
 //! is a function of the same shape on diffsol's BDF method. Re-exported by
 //! the runtime as `sinew::integrate`.
 
