@@ -57,35 +57,8 @@ enum Command {
     Simulate {
         /// The model file.
         model: String,
-        /// Parameter values, e.g. R=1.2,k=30 (others keep their defaults).
-        #[arg(long)]
-        set: Option<String>,
-        /// Initial coordinates, e.g. theta=0.8,phi=0.1.
-        #[arg(long)]
-        init: Option<String>,
-        /// Initial speeds, e.g. theta=0.5.
-        #[arg(long)]
-        speeds: Option<String>,
-        /// End time in seconds.
-        #[arg(long, default_value_t = 10.0)]
-        t_end: f64,
-        /// Output interval in seconds.
-        #[arg(long, default_value_t = 0.01)]
-        dt_out: f64,
-        #[arg(long, default_value_t = 1e-10)]
-        rtol: f64,
-        #[arg(long, default_value_t = 1e-10)]
-        atol: f64,
-        /// dop853 or dopri5 (adaptive), or rk4 (fixed step).
-        #[arg(long, default_value = "dop853")]
-        method: String,
-        /// Output directory (default ./sinew-out/<model>/).
-        #[arg(long)]
-        out: Option<String>,
-        /// tape (the compiled tape, no compiler needed) or c (the generated
-        /// C, compiled by the system's C compiler and loaded).
-        #[arg(long, default_value = "tape")]
-        backend: String,
+        #[command(flatten)]
+        args: simulate::Args,
     },
 }
 
@@ -107,33 +80,7 @@ pub fn run() -> i32 {
             lang,
             trig,
         } => with_model(&model, |m| emit::run(m, &out, &lang, &trig)),
-        Command::Simulate {
-            model,
-            set,
-            init,
-            speeds,
-            t_end,
-            dt_out,
-            rtol,
-            atol,
-            method,
-            out,
-            backend,
-        } => {
-            let args = simulate::Args {
-                set,
-                init,
-                speeds,
-                t_end,
-                dt_out,
-                rtol,
-                atol,
-                method,
-                out,
-                backend,
-            };
-            with_model(&model, |m| simulate::run(m, &args))
-        }
+        Command::Simulate { model, args } => with_model(&model, |m| simulate::run(m, &args)),
     }
 }
 

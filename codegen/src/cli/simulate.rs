@@ -10,16 +10,37 @@ use sinew_codegen::Model;
 use sinew_codegen::optimize::Program;
 use sinew_integrate::{self as integrate, IntegrateError, Options};
 
+/// The options of `sinew simulate`.
+#[derive(clap::Args)]
 pub struct Args {
+    /// Parameter values, e.g. R=1.2,k=30 (others keep their defaults).
+    #[arg(long)]
     pub set: Option<String>,
+    /// Initial coordinates, e.g. theta=0.8,phi=0.1.
+    #[arg(long)]
     pub init: Option<String>,
+    /// Initial speeds, e.g. theta=0.5.
+    #[arg(long)]
     pub speeds: Option<String>,
+    /// End time in seconds.
+    #[arg(long, default_value_t = 10.0)]
     pub t_end: f64,
+    /// Output interval in seconds.
+    #[arg(long, default_value_t = 0.01)]
     pub dt_out: f64,
+    #[arg(long, default_value_t = 1e-10)]
     pub rtol: f64,
+    #[arg(long, default_value_t = 1e-10)]
     pub atol: f64,
+    /// dop853 or dopri5 (adaptive), or rk4 (fixed step).
+    #[arg(long, default_value = "dop853")]
     pub method: String,
+    /// Output directory (default ./sinew-out/<model>/).
+    #[arg(long)]
     pub out: Option<String>,
+    /// tape (the compiled tape, no compiler needed) or c (the generated
+    /// C, compiled by the system's C compiler and loaded).
+    #[arg(long, default_value = "tape")]
     pub backend: String,
 }
 

@@ -64,19 +64,7 @@ pub(crate) fn uses_sin_cos_pairs(p: &Program) -> bool {
 }
 
 fn reads_var(e: &Expr, v: u32) -> bool {
-    let mut stack = vec![e];
-    while let Some(e) = stack.pop() {
-        match e {
-            Expr::Var(w) if *w == v => return true,
-            Expr::Input(_) | Expr::Var(_) | Expr::Lit(_) => {}
-            Expr::Sum(ts) => stack.extend(ts.iter().map(|t| &t.1)),
-            Expr::Mul(fs) => stack.extend(fs),
-            Expr::Neg(a) | Expr::Sqrt(a) | Expr::Call(_, a) => stack.push(a),
-            Expr::Div(a, b) | Expr::Atan2(a, b) | Expr::Powf(a, b) => stack.extend([&**a, &**b]),
-            Expr::Select(c, a, b) => stack.extend([&**c, &**a, &**b]),
-        }
-    }
-    false
+    e.any(|x| matches!(x, Expr::Var(w) if *w == v))
 }
 
 /// `sphere_muscle` → `SphereMuscle`.

@@ -187,17 +187,10 @@ impl Program {
     /// computed together, [`Stmt::SinCos`], aside).
     pub fn calls(&self, func: Func) -> bool {
         self.functions.iter().any(|f| {
-            f.stmts.iter().any(|s| match s {
-                Stmt::SinCos { arg, .. } => calls(arg, func),
-                Stmt::Let { value, .. } | Stmt::Store { value, .. } => calls(value, func),
-                Stmt::RequirePivot { value, scale, .. } => {
-                    calls(value, func) || scale.as_ref().is_some_and(|s| calls(s, func))
-                }
-                Stmt::RequireCondition { value, scale, .. } => {
-                    calls(value, func) || scale.as_ref().is_some_and(|s| calls(s, func))
-                }
-                Stmt::RequireFiniteOutputs { .. } => false,
-            })
+            f.stmts
+                .iter()
+                .flat_map(Stmt::exprs)
+                .any(|e| e.any(|x| matches!(x, Expr::Call(g, _) if *g == func)))
         })
     }
 
@@ -209,55 +202,54 @@ impl Program {
     }
 }
 
-fn calls(e: &Expr, func: Func) -> bool {
-    let mut stack = vec![e];
-    while let Some(e) = stack.pop() {
-        match e {
-            Expr::Call(f, _) if *f == func => return true,
-            Expr::Input(_) | Expr::Var(_) | Expr::Lit(_) => {}
-            Expr::Sum(ts) => stack.extend(ts.iter().map(|t| &t.1)),
-            Expr::Mul(fs) => stack.extend(fs),
-            Expr::Neg(a) | Expr::Sqrt(a) | Expr::Call(_, a) => stack.push(a),
-            Expr::Div(a, b) | Expr::Atan2(a, b) | Expr::Powf(a, b) => stack.extend([&**a, &**b]),
-            Expr::Select(c, a, b) => stack.extend([&**c, &**a, &**b]),
+impl Expr {
+    /// Whether `pred` holds for this expression or any part of it (a
+    /// traversal with its own stack: no recursion on depth).
+    pub fn any(&self, mut pred: impl FnMut(&Expr) -> bool) -> bool {
+        let mut stack = vec![self];
+        while let Some(e) = stack.pop() {
+            if pred(e) {
+                return true;
+            }
+            match e {
+                Expr::Input(_) | Expr::Var(_) | Expr::Lit(_) => {}
+                Expr::Sum(ts) => stack.extend(ts.iter().map(|t| &t.1)),
+                Expr::Mul(fs) => stack.extend(fs),
+                Expr::Neg(a) | Expr::Sqrt(a) | Expr::Call(_, a) => stack.push(a),
+                Expr::Div(a, b) | Expr::Atan2(a, b) | Expr::Powf(a, b) => {
+                    stack.extend([&**a, &**b])
+                }
+                Expr::Select(c, a, b) => stack.extend([&**c, &**a, &**b]),
+            }
         }
+        false
     }
-    false
+}
+
+impl Stmt {
+    /// The expressions the statement evaluates.
+    pub fn exprs(&self) -> impl Iterator<Item = &Expr> {
+        let (a, b) = match self {
+            Stmt::Let { value, .. } | Stmt::Store { value, .. } => (Some(value), None),
+            Stmt::SinCos { arg, .. } => (Some(arg), None),
+            Stmt::RequirePivot { value, scale, .. }
+            | Stmt::RequireCondition { value, scale, .. } => (Some(value), scale.as_ref()),
+            Stmt::RequireFiniteOutputs { .. } => (None, None),
+        };
+        a.into_iter().chain(b)
+    }
 }
 
 /// Every input a function reads, sorted and deduplicated.
 pub fn inputs_used(f: &Function) -> Vec<Input> {
     let mut out = Vec::new();
-    let mut stack: Vec<&Expr> = Vec::new();
-    for s in &f.stmts {
-        match s {
-            Stmt::Let { value, .. } | Stmt::Store { value, .. } => stack.push(value),
-            Stmt::SinCos { arg, .. } => stack.push(arg),
-            Stmt::RequirePivot { value, scale, .. }
-            | Stmt::RequireCondition { value, scale, .. } => {
-                stack.push(value);
-                stack.extend(scale);
+    for e in f.stmts.iter().flat_map(Stmt::exprs) {
+        e.any(|x| {
+            if let Expr::Input(i) = x {
+                out.push(*i);
             }
-            Stmt::RequireFiniteOutputs { .. } => {}
-        }
-    }
-    while let Some(e) = stack.pop() {
-        match e {
-            Expr::Input(i) => out.push(*i),
-            Expr::Var(_) | Expr::Lit(_) => {}
-            Expr::Sum(ts) => stack.extend(ts.iter().map(|t| &t.1)),
-            Expr::Mul(fs) => stack.extend(fs),
-            Expr::Neg(a) | Expr::Sqrt(a) | Expr::Call(_, a) => stack.push(a),
-            Expr::Div(a, b) | Expr::Atan2(a, b) | Expr::Powf(a, b) => {
-                stack.push(a);
-                stack.push(b);
-            }
-            Expr::Select(c, a, b) => {
-                stack.push(c);
-                stack.push(a);
-                stack.push(b);
-            }
-        }
+            false
+        });
     }
     out.sort_unstable();
     out.dedup();

@@ -39,18 +39,11 @@ where
     R: Into<Flow>,
 {
     let n = x0.len();
-    opts.check(n).map_err(IntegrateError::InvalidInput)?;
+    crate::check_run(opts, t0, x0, t_end, "bdf needs finite t0 ≤ t_end")
+        .map_err(IntegrateError::InvalidInput)?;
     if opts.max_step.is_finite() {
         return Err(IntegrateError::InvalidInput(
             "bdf does not limit the step size: leave max_step infinite",
-        ));
-    }
-    if !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
-        return Err(IntegrateError::InvalidInput("bdf needs finite t0 ≤ t_end"));
-    }
-    if x0.iter().any(|v| !v.is_finite()) {
-        return Err(IntegrateError::InvalidInput(
-            "the initial state is not finite",
         ));
     }
     let user = RefCell::new(f);

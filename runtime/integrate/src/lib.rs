@@ -476,6 +476,25 @@ fn error_norm(err: &[f64], a: &[f64], b: &[f64], o: &Options) -> f64 {
     (s / n).sqrt()
 }
 
+/// The checks every adaptive method makes before its first step; `span`
+/// is its message for a bad time span.
+fn check_run(
+    opts: &Options,
+    t0: f64,
+    x0: &[f64],
+    t_end: f64,
+    span: &'static str,
+) -> Result<(), &'static str> {
+    opts.check(x0.len())?;
+    if !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
+        return Err(span);
+    }
+    if x0.iter().any(|v| !v.is_finite()) {
+        return Err("the initial state is not finite");
+    }
+    Ok(())
+}
+
 /// Adaptive Dormand–Prince 5(4) from `t0` to `t_end`. `observe` receives
 /// every accepted step as a [`DenseStep`], so callers sample the solution
 /// wherever they like (a fixed output grid, event location).
@@ -493,17 +512,8 @@ where
     R: Into<Flow>,
 {
     use dopri5_tableau::{A, B, B_HAT, C, D};
-    opts.check(x0.len()).map_err(IntegrateError::InvalidInput)?;
-    if !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
-        return Err(IntegrateError::InvalidInput(
-            "dopri5 needs finite t0 ≤ t_end",
-        ));
-    }
-    if x0.iter().any(|v| !v.is_finite()) {
-        return Err(IntegrateError::InvalidInput(
-            "the initial state is not finite",
-        ));
-    }
+    check_run(opts, t0, x0, t_end, "dopri5 needs finite t0 ≤ t_end")
+        .map_err(IntegrateError::InvalidInput)?;
     let n = x0.len();
     let mut stats = Stats::default();
     let mut x = x0.to_vec();
@@ -666,17 +676,8 @@ where
     R: Into<Flow>,
 {
     use dop853_tableau::{A, B, C, D, E3, E5};
-    opts.check(x0.len()).map_err(IntegrateError::InvalidInput)?;
-    if !t0.is_finite() || !t_end.is_finite() || t_end < t0 {
-        return Err(IntegrateError::InvalidInput(
-            "dop853 needs finite t0 ≤ t_end",
-        ));
-    }
-    if x0.iter().any(|v| !v.is_finite()) {
-        return Err(IntegrateError::InvalidInput(
-            "the initial state is not finite",
-        ));
-    }
+    check_run(opts, t0, x0, t_end, "dop853 needs finite t0 ≤ t_end")
+        .map_err(IntegrateError::InvalidInput)?;
     let n = x0.len();
     let mut stats = Stats::default();
     let mut x = V::zeros(n);
