@@ -38,7 +38,7 @@ pub mod trig;
 
 pub use builder::Builder;
 pub use error::{Diagnostic, Error};
-pub use model::{EvalError, Evaluation, Model};
+pub use model::{EvalError, Evaluation, Formulation, Model};
 
 /// Parses and derives a model from source text; `file` names it in diagnostics.
 ///

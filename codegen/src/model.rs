@@ -67,6 +67,26 @@ pub enum SceneSurface {
     },
 }
 
+/// How M and f were derived.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Formulation {
+    /// Lagrange's method: derivatives of L = T − V.
+    Lagrange,
+    /// The composite rigid-body algorithm for M and Newton–Euler for the
+    /// bias forces, over the model's kinematic tree.
+    Recursive,
+}
+
+impl Formulation {
+    /// The name the model language, `show` and the manifest use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Formulation::Lagrange => "lagrange",
+            Formulation::Recursive => "recursive",
+        }
+    }
+}
+
 /// The equations of motion of one model.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -84,6 +104,9 @@ pub struct Model {
     pub mass_matrix: Vec<ExprId>,
     pub forcing: Vec<ExprId>,
     pub scene: Scene,
+    /// The derivation M and f came from, and why (for `show` and the manifest).
+    pub formulation: Formulation,
+    pub formulation_reason: String,
 }
 
 /// Everything [`Model::evaluate`] computes at one state.

@@ -36,6 +36,7 @@ pub fn emit(p: &Program) -> String {
         "parameter_constraints": p.constraints,
         "abi_symbol": format!("{}_abi_version", p.model_name),
         "trig": p.trig.name(),
+        "formulation": p.formulation,
         "functions": functions,
     });
     let mut s = serde_json::to_string_pretty(&v).expect("JSON of plain values");

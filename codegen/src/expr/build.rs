@@ -485,6 +485,15 @@ impl Arena {
         self.intern(Node::Atan2(y, x))
     }
 
+    /// `x` kept whole inside the sums and products it is used in (see
+    /// [`Node::Group`]); anything but a sum is its own group.
+    pub fn group(&mut self, x: ExprId) -> ExprId {
+        match self.node(x) {
+            Node::Add(_) => self.intern(Node::Group(x)),
+            _ => x,
+        }
+    }
+
     /// Piecewise `if cond > 0 { then } else { otherwise }`.
     pub fn select(&mut self, cond: ExprId, then: ExprId, otherwise: ExprId) -> ExprId {
         for x in [cond, then, otherwise] {

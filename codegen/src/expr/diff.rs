@@ -141,6 +141,10 @@ impl Arena {
                 let db = d(self, b);
                 self.select(c, da, db)
             }
+            Node::Group(x) => {
+                let dx = d(self, x);
+                self.group(dx)
+            }
         }
     }
 

@@ -21,6 +21,7 @@ enum Op {
     Func(super::Func, u32),
     Atan2(u32, u32),
     Select(u32, u32, u32),
+    Copy(u32),
     Nan,
 }
 
@@ -52,6 +53,7 @@ impl Evaluator {
                 Node::Func(f, a) => Op::Func(*f, s(a)),
                 Node::Atan2(a, b) => Op::Atan2(s(a), s(b)),
                 Node::Select(c, a, b) => Op::Select(s(c), s(a), s(b)),
+                Node::Group(a) => Op::Copy(s(a)),
                 Node::Undefined => Op::Nan,
             })
             .collect();
@@ -77,6 +79,7 @@ impl Evaluator {
                 Op::Pow(a, b) => pow(v[*a as usize], v[*b as usize]),
                 Op::Func(f, a) => f.apply(v[*a as usize]),
                 Op::Atan2(a, b) => v[*a as usize].atan2(v[*b as usize]),
+                Op::Copy(a) => v[*a as usize],
                 Op::Select(c, a, b) => {
                     if v[*c as usize] > 0.0 {
                         v[*a as usize]

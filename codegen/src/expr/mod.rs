@@ -23,7 +23,7 @@ use std::collections::HashMap;
 
 pub use eval::{Evaluator, Inputs};
 pub use number::{Num, Rational};
-pub use print::Notation;
+pub use print::{Notation, SharedPrint};
 
 /// A handle to an interned expression node in an [`Arena`].
 #[derive(Copy, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
@@ -111,6 +111,12 @@ pub enum Node {
     Atan2(ExprId, ExprId),
     /// Piecewise: `if cond > 0 { then } else { otherwise }`.
     Select(ExprId, ExprId, ExprId),
+    /// A sum kept whole: numerically its operand (always an `Add`), but a sum
+    /// or product it appears in does not flatten it. The recursive
+    /// derivation builds each body's quantities from its parent's through
+    /// groups, so a chain of N links stays N small sums instead of N sums of
+    /// growing length.
+    Group(ExprId),
     /// The result of an operation with no real value (a literal `1/0`,
     /// `sqrt(-1)`, `acos(2)`); it absorbs every operation applied to it so the
     /// model language can report it where it was written.
@@ -193,7 +199,7 @@ impl Arena {
         match self.node(e) {
             Node::Add(xs) | Node::Mul(xs) => xs.to_vec(),
             Node::Pow(a, b) | Node::Atan2(a, b) => vec![*a, *b],
-            Node::Func(_, a) => vec![*a],
+            Node::Func(_, a) | Node::Group(a) => vec![*a],
             Node::Select(c, a, b) => vec![*c, *a, *b],
             _ => Vec::new(),
         }
@@ -265,7 +271,7 @@ impl Arena {
                 .iter()
                 .fold(Deps::default(), |d, x| d.union(self.deps[x.index()])),
             Node::Pow(a, b) | Node::Atan2(a, b) => self.deps[a.index()].union(self.deps[b.index()]),
-            Node::Func(_, a) => self.deps[a.index()],
+            Node::Func(_, a) | Node::Group(a) => self.deps[a.index()],
             Node::Select(c, a, b) => self.deps[c.index()]
                 .union(self.deps[a.index()])
                 .union(self.deps[b.index()]),

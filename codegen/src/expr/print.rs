@@ -49,6 +49,64 @@ impl Arena {
     }
 }
 
+/// Expressions printed with their shared sums named, as SymPy's `cse`
+/// prints them: `(name, definition)` in dependency order, then the roots.
+pub struct SharedPrint {
+    pub definitions: Vec<(String, String)>,
+    pub roots: Vec<String>,
+}
+
+impl Arena {
+    /// Prints `roots` with every [`Node::Group`] that more than one node
+    /// uses named (`x0`, `x1`, … or, if a model name takes those, with
+    /// underscores added), so a recursively derived model prints in size
+    /// proportional to its DAG rather than to its expansion.
+    pub fn print_shared(&self, roots: &[ExprId], notation: Notation) -> SharedPrint {
+        let order = self.reachable(roots);
+        let mut uses: HashMap<ExprId, u32> = HashMap::new();
+        for &n in &order {
+            for c in self.operands(n) {
+                *uses.entry(c).or_default() += 1;
+            }
+        }
+        let taken = |s: &str| {
+            self.param_names().iter().any(|p| p == s) || self.coord_names().iter().any(|p| p == s)
+        };
+        let mut prefix = String::from("x");
+        while (0..order.len()).any(|i| taken(&format!("{prefix}{i}"))) {
+            prefix.insert(0, '_');
+        }
+        let mut memo: HashMap<ExprId, Printed> = HashMap::new();
+        let mut definitions = Vec::new();
+        for n in order {
+            let p = Printer {
+                arena: self,
+                memo: &memo,
+                notation,
+            }
+            .node(n);
+            let named =
+                matches!(self.node(n), Node::Group(_)) && uses.get(&n).copied().unwrap_or(0) >= 2;
+            if named {
+                let name = format!("{prefix}{}", definitions.len());
+                let shown = if notation == Notation::Latex {
+                    format!("x_{{{}}}", definitions.len())
+                } else {
+                    name.clone()
+                };
+                definitions.push((shown.clone(), p.0));
+                memo.insert(n, (shown, PREC_ATOM));
+            } else {
+                memo.insert(n, p);
+            }
+        }
+        SharedPrint {
+            definitions,
+            roots: roots.iter().map(|r| memo[r].0.clone()).collect(),
+        }
+    }
+}
+
 struct Printer<'a> {
     arena: &'a Arena,
     memo: &'a HashMap<ExprId, Printed>,
@@ -246,6 +304,7 @@ impl Printer<'_> {
                     (format!("atan2({y}, {x})"), PREC_ATOM)
                 }
             }
+            Node::Group(x) => self.get(*x).clone(),
             Node::Select(c, t, f) => {
                 let (c, t, f) = (&self.get(*c).0, &self.get(*t).0, &self.get(*f).0);
                 if self.latex() {

@@ -26,6 +26,7 @@ impl Arena {
                 Node::Func(f, a) => self.func(f, get(&a)),
                 Node::Atan2(y, x) => self.atan2(get(&y), get(&x)),
                 Node::Select(c, a, b) => self.select(get(&c), get(&a), get(&b)),
+                Node::Group(x) => self.group(get(&x)),
             };
             done.insert(n, new);
         }

@@ -11,7 +11,7 @@ use super::interp::{Interp, R, path_str, snippet, suggest};
 use super::value::{CondKind, Value};
 use crate::expr::{ExprId, Func, Symbol};
 use crate::mechanics::{FrameId, PointId, RigidBody, Vector, wrapping::Geometry};
-use crate::model::Output;
+use crate::model::{Formulation, Output};
 
 const FUNCTIONS: &[&str] = &[
     "coordinate",
@@ -42,6 +42,7 @@ const FUNCTIONS: &[&str] = &[
     "linear_damper",
     "linear_spring",
     "generalized_force",
+    "formulation",
     "constraint",
     "output",
     "ReferenceFrame::inertial",
@@ -313,6 +314,34 @@ impl Interp<'_> {
                     return Err(self.err(span, "gravity is already set; give one field".into()));
                 }
                 self.gravity = Some((g, span));
+                Value::Unit
+            }
+            "formulation" => {
+                self.arity(
+                    name,
+                    args,
+                    &[1],
+                    "one string: \"recursive\", \"lagrange\" or \"auto\"",
+                    span,
+                )?;
+                let Value::Str(s) = &args[0].value else {
+                    return Err(self.kind_err(&args[0], "a string"));
+                };
+                let f = match s.as_str() {
+                    "recursive" => Some(Formulation::Recursive),
+                    "lagrange" => Some(Formulation::Lagrange),
+                    "auto" => None,
+                    other => {
+                        return Err(self.err(
+                            args[0].span,
+                            format!("unknown formulation `{other}`; use \"recursive\", \"lagrange\" or \"auto\""),
+                        ));
+                    }
+                };
+                if self.formulation.is_some() {
+                    return Err(self.err(span, "the formulation is already chosen".into()));
+                }
+                self.formulation = Some((f, args[0].span));
                 Value::Unit
             }
             "force" => {

@@ -10,11 +10,32 @@ use super::value::{CondKind, Value};
 use crate::error::Diagnostic;
 use crate::expr::{Evaluator, ExprId, Func, Inputs, Symbol};
 use crate::lagrange::lagranges_equations;
+use crate::mechanics::tree::TreeInput;
 use crate::mechanics::wrapping::Geometry;
 use crate::mechanics::{FrameId, Mechanics, PointId, RigidBody, Vector};
-use crate::model::{Constraint, Coordinate, Model, Output, Parameter, Scene, SceneSurface};
+use crate::model::{
+    Constraint, Coordinate, Formulation, Model, Output, Parameter, Scene, SceneSurface,
+};
 
 pub(super) type MakeDiag<'a> = dyn Fn(Span, String) -> Diagnostic + 'a;
+
+/// Trees with fewer coordinates than this are derived both ways.
+const COMPARE_BELOW: usize = 4;
+
+/// The size of M and f that depends on the state: the nodes the step
+/// functions compute (parameter-only ones go to `prepare`).
+fn equation_cost(a: &crate::expr::Arena, eqs: &crate::lagrange::Equations) -> usize {
+    let roots: Vec<ExprId> = eqs
+        .mass_matrix
+        .iter()
+        .chain(&eqs.forcing)
+        .copied()
+        .collect();
+    a.reachable(&roots)
+        .into_iter()
+        .filter(|&e| !a.is_parameter_only(e))
+        .count()
+}
 
 /// Deepest expression nesting the interpreter follows.
 const MAX_DEPTH: usize = 400;
@@ -33,6 +54,8 @@ pub(super) struct Interp<'a> {
     pub bodies: Vec<(RigidBody, Span)>,
     pub kinetic: Vec<ExprId>,
     pub potential: Vec<ExprId>,
+    /// `formulation("…")`: the derivation asked for (`None` for auto).
+    pub formulation: Option<(Option<Formulation>, Span)>,
     pub gravity: Option<(Vector, Span)>,
     pub forces: Vec<(PointId, Vector, Span)>,
     pub torques: Vec<(FrameId, Vector, Span)>,
@@ -63,6 +86,7 @@ pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> 
         particles: Vec::new(),
         bodies: Vec::new(),
         kinetic: Vec::new(),
+        formulation: None,
         potential: Vec::new(),
         gravity: None,
         forces: Vec::new(),
@@ -757,8 +781,143 @@ impl Interp<'_> {
             }
             (None, None) => None,
         };
-        let mut t_terms = std::mem::take(&mut self.kinetic);
-        let mut v_terms = std::mem::take(&mut self.potential);
+        let nq = self.coordinates.len();
+        let mut q_terms: Vec<Vec<ExprId>> = vec![Vec::new(); nq];
+        for (p, force, span) in self.forces.clone() {
+            let n = n_frame.expect("checked above");
+            let v = self.mech.vel(p, n).map_err(|e| self.err(span, e.0))?;
+            for (i, qt) in q_terms.iter_mut().enumerate() {
+                let pv = self.mech.partial(&v, Symbol::Speed(i as u32));
+                qt.push(self.mech.dot(&force, &pv));
+            }
+        }
+        for (fr, torque, _span) in self.torques.clone() {
+            let n = n_frame.expect("a torque implies a frame");
+            let w = self.mech.ang_vel(fr, n);
+            for (i, qt) in q_terms.iter_mut().enumerate() {
+                let pw = self.mech.partial(&w, Symbol::Speed(i as u32));
+                qt.push(self.mech.dot(&torque, &pw));
+            }
+        }
+        for (c, len) in self.dampers.clone() {
+            // Q_i = −c · L̇ · ∂L/∂q_i
+            let a = &mut self.mech.arena;
+            let ldot = a.time_derivative(len);
+            for (i, qt) in q_terms.iter_mut().enumerate() {
+                let dl = a.diff(len, Symbol::Coord(i as u32));
+                let t = a.mul(&[c, ldot, dl]);
+                qt.push(a.neg(t));
+            }
+        }
+        for (i, f) in self.direct_forces.clone() {
+            q_terms[i as usize].push(f);
+        }
+        let q: Vec<ExprId> = q_terms.iter().map(|ts| self.mech.arena.add(ts)).collect();
+        let (asked, asked_span) = match self.formulation {
+            Some((f, span)) => (f, Some(span)),
+            None => (None, None),
+        };
+        // Small trees are derived both ways and keep the shorter equations:
+        // Lagrange's canonical forms can beat the recursion on a body or two
+        // (a particle on a sphere), never on a chain.
+        let before = (asked.is_none() && nq <= COMPARE_BELOW).then(|| self.mech.clone());
+        let tree = match (asked, n_frame) {
+            (Some(Formulation::Lagrange), _) => Err("asked for by the model".to_string()),
+            (_, None) => Err("the model has no bodies".to_string()),
+            _ if !self.kinetic.is_empty() => {
+                Err("the model gives a kinetic energy of its own".to_string())
+            }
+            _ => {
+                let particles: Vec<(PointId, ExprId)> =
+                    self.particles.iter().map(|p| (p.0, p.1)).collect();
+                let bodies: Vec<RigidBody> = self.bodies.iter().map(|b| b.0.clone()).collect();
+                let input = TreeInput {
+                    n: nq,
+                    particles: &particles,
+                    bodies: &bodies,
+                    gravity: self.gravity.as_ref().map(|g| &g.0),
+                };
+                self.mech.tree_equations(&input).map_err(|e| e.0)
+            }
+        };
+        let (t, v, eqs, formulation, reason) = match tree {
+            Ok(tree) => {
+                let a = &mut self.mech.arena;
+                let v_user = a.add(&self.potential);
+                let mut forcing = Vec::with_capacity(nq);
+                for (i, (&qi, &bias)) in q.iter().zip(&tree.bias).enumerate() {
+                    let dv = a.diff(v_user, Symbol::Coord(i as u32));
+                    let fi = a.sub(qi, dv);
+                    forcing.push(a.add2(fi, bias));
+                }
+                let v = a.add2(v_user, tree.gravity_potential);
+                let eqs = crate::lagrange::Equations {
+                    mass_matrix: tree.mass_matrix,
+                    forcing,
+                };
+                let tree_cost = equation_cost(&self.mech.arena, &eqs);
+                let mut chosen = (
+                    tree.kinetic_energy,
+                    v,
+                    eqs,
+                    Formulation::Recursive,
+                    "a kinematic tree".to_string(),
+                );
+                if let Some(before) = before {
+                    let tree_mech = std::mem::replace(&mut self.mech, before);
+                    match self.lagrange(n_frame, &q) {
+                        Ok((t, v, eqs)) if equation_cost(&self.mech.arena, &eqs) < tree_cost => {
+                            let cost = equation_cost(&self.mech.arena, &eqs);
+                            let why = format!(
+                                "a kinematic tree, but Lagrange's equations are shorter here ({cost} nodes against {tree_cost})"
+                            );
+                            chosen = (t, v, eqs, Formulation::Lagrange, why);
+                        }
+                        _ => self.mech = tree_mech,
+                    }
+                }
+                chosen
+            }
+            Err(why) => {
+                if let (Some(Formulation::Recursive), Some(span)) = (asked, asked_span) {
+                    return Err(self.err(
+                        span,
+                        format!("the recursive formulation needs a kinematic tree: {why}"),
+                    ));
+                }
+                let (t, v, eqs) = self.lagrange(n_frame, &q)?;
+                (t, v, eqs, Formulation::Lagrange, why)
+            }
+        };
+        let name = func.sig.ident.to_string();
+        let scene = self.scene();
+        Ok(Model {
+            scene,
+            name,
+            file: file.to_string(),
+            arena: self.mech.arena,
+            coordinates: self.coordinates,
+            parameters: self.parameters,
+            outputs: self.outputs,
+            constraints: self.constraints,
+            kinetic_energy: t,
+            potential_energy: v,
+            generalized_forces: q,
+            mass_matrix: eqs.mass_matrix,
+            forcing: eqs.forcing,
+            formulation,
+            formulation_reason: reason,
+        })
+    }
+
+    /// T, V and the equations by Lagrange's method.
+    fn lagrange(
+        &mut self,
+        n_frame: Option<FrameId>,
+        q: &[ExprId],
+    ) -> R<(ExprId, ExprId, crate::lagrange::Equations)> {
+        let mut t_terms = self.kinetic.clone();
+        let mut v_terms = self.potential.clone();
         let gravity = self.gravity.clone();
         for (p, m, span) in self.particles.clone() {
             let n = n_frame.expect("checked above");
@@ -795,60 +954,13 @@ impl Interp<'_> {
             }
         }
         let nq = self.coordinates.len();
-        let mut q_terms: Vec<Vec<ExprId>> = vec![Vec::new(); nq];
-        for (p, force, span) in self.forces.clone() {
-            let n = n_frame.expect("checked above");
-            let v = self.mech.vel(p, n).map_err(|e| self.err(span, e.0))?;
-            for (i, qt) in q_terms.iter_mut().enumerate() {
-                let pv = self.mech.partial(&v, Symbol::Speed(i as u32));
-                qt.push(self.mech.dot(&force, &pv));
-            }
-        }
-        for (fr, torque, _span) in self.torques.clone() {
-            let n = n_frame.expect("a torque implies a frame");
-            let w = self.mech.ang_vel(fr, n);
-            for (i, qt) in q_terms.iter_mut().enumerate() {
-                let pw = self.mech.partial(&w, Symbol::Speed(i as u32));
-                qt.push(self.mech.dot(&torque, &pw));
-            }
-        }
-        for (c, len) in self.dampers.clone() {
-            // Q_i = −c · L̇ · ∂L/∂q_i
-            let a = &mut self.mech.arena;
-            let ldot = a.time_derivative(len);
-            for (i, qt) in q_terms.iter_mut().enumerate() {
-                let dl = a.diff(len, Symbol::Coord(i as u32));
-                let t = a.mul(&[c, ldot, dl]);
-                qt.push(a.neg(t));
-            }
-        }
-        for (i, f) in self.direct_forces.clone() {
-            q_terms[i as usize].push(f);
-        }
         let a = &mut self.mech.arena;
         let t = a.add(&t_terms);
         let t = crate::lagrange::quadratic_form(a, t, nq);
         let v = a.add(&v_terms);
-        let q: Vec<ExprId> = q_terms.iter().map(|ts| a.add(ts)).collect();
         let lag = a.sub(t, v);
-        let eqs = lagranges_equations(a, lag, &q);
-        let name = func.sig.ident.to_string();
-        let scene = self.scene();
-        Ok(Model {
-            scene,
-            name,
-            file: file.to_string(),
-            arena: self.mech.arena,
-            coordinates: self.coordinates,
-            parameters: self.parameters,
-            outputs: self.outputs,
-            constraints: self.constraints,
-            kinetic_energy: t,
-            potential_energy: v,
-            generalized_forces: q,
-            mass_matrix: eqs.mass_matrix,
-            forcing: eqs.forcing,
-        })
+        let eqs = lagranges_equations(a, lag, q);
+        Ok((t, v, eqs))
     }
 
     /// The picture's [`Scene`], in the inertial frame; empty without one.

@@ -21,6 +21,9 @@ pub(crate) struct Frame {
     pub dcm: Mat3,
     /// ω of this frame relative to its parent, in the parent's components.
     pub omega: [ExprId; 3],
+    /// The rotation that made it from its parent: the unit axis (in the
+    /// parent's components, which equal this frame's) and the angle.
+    pub rotation: Option<([ExprId; 3], ExprId)>,
 }
 
 pub(crate) fn identity(a: &mut Arena) -> Mat3 {

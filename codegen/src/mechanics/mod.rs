@@ -8,6 +8,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod frame;
+pub mod tree;
 mod vector;
 pub mod wrapping;
 
@@ -47,6 +48,9 @@ pub struct MechError(pub String);
 
 pub type MechResult<T> = Result<T, MechError>;
 
+/// How an orientation was composed: (base frame, unit axis, summed angle).
+type Composition = (FrameId, [ExprId; 3], ExprId);
+
 /// All frames and points of one model, with the arena their expressions live in.
 #[derive(Clone, Debug, Default)]
 pub struct Mechanics {
@@ -54,6 +58,9 @@ pub struct Mechanics {
     frames: Vec<Frame>,
     points: Vec<PointData>,
     dcm_cache: HashMap<(FrameId, FrameId), Mat3>,
+    /// C^{N←F} and how it was composed: (base frame, axis, summed angle)
+    /// with C^{N←F} = C^{N←base} · Rot(axis, angle).
+    absolute: HashMap<FrameId, (Mat3, Option<Composition>)>,
     inertial: Option<FrameId>,
 }
 
@@ -83,6 +90,7 @@ impl Mechanics {
             parent: None,
             dcm,
             omega: [z; 3],
+            rotation: None,
         });
         self.inertial = Some(id);
         Ok(id)
@@ -128,6 +136,7 @@ impl Mechanics {
             parent: Some(parent),
             dcm,
             omega,
+            rotation: Some((k, angle)),
         });
         Ok(id)
     }
@@ -197,6 +206,43 @@ impl Mechanics {
         m
     }
 
+    /// C^{N←f}, the orientation of `f` in the inertial frame, composed from
+    /// the root down so that the frames of a chain share their products
+    /// (each entry a [`Arena::group`]). A rotation about the same axis as
+    /// its parent's composes with it into one rotation by the summed angle,
+    /// so a planar chain of relative angles costs one sin/cos pair a link.
+    pub fn absolute_rotation(&mut self, f: FrameId) -> Mat3 {
+        if let Some((m, _)) = self.absolute.get(&f) {
+            return *m;
+        }
+        let mut path = self.ancestors(f);
+        path.reverse();
+        for g in path {
+            if self.absolute.contains_key(&g) {
+                continue;
+            }
+            let fr = self.frames[g.0 as usize].clone();
+            let (Some(p), Some((k, theta))) = (fr.parent, fr.rotation) else {
+                let id = frame::identity(&mut self.arena);
+                self.absolute.insert(g, (id, None));
+                continue;
+            };
+            let (base, angle) = match self.absolute[&p].1 {
+                Some((b, kp, tp)) if kp == k => {
+                    let s = self.arena.add2(tp, theta);
+                    (b, self.arena.group(s))
+                }
+                _ => (p, theta),
+            };
+            let r = frame::axis_rotation(&mut self.arena, &k, angle);
+            let rb = self.absolute[&base].0;
+            let m = frame::matmul(&mut self.arena, &rb, &r);
+            let m = m.map(|row| row.map(|c| self.arena.group(c)));
+            self.absolute.insert(g, (m, Some((base, k, angle))));
+        }
+        self.absolute[&f].0
+    }
+
     /// C^{to←from}: multiplies `from`-components into `to`-components.
     pub fn dcm(&mut self, to: FrameId, from: FrameId) -> Mat3 {
         if to == from {
@@ -204,6 +250,11 @@ impl Mechanics {
         }
         if let Some(m) = self.dcm_cache.get(&(to, from)) {
             return *m;
+        }
+        if Some(to) == self.inertial {
+            let m = self.absolute_rotation(from);
+            self.dcm_cache.insert((to, from), m);
+            return m;
         }
         let up_from = self.ancestors(from);
         let up_to = self.ancestors(to);
@@ -313,6 +364,17 @@ impl Mechanics {
     }
 
     pub fn dot(&mut self, a: &Vector, b: &Vector) -> ExprId {
+        let (na, nb) = (a.terms.len(), b.terms.len());
+        if let Some(n) = self.inertial
+            && na * nb > na + nb + 2
+        {
+            // Vectors spread over many frames (a chain's tip from its root):
+            // one common frame costs na + nb re-expressions, not na·nb.
+            let ca = self.express(a, n);
+            let cb = self.express(b, n);
+            let terms: Vec<ExprId> = (0..3).map(|k| self.arena.mul2(ca[k], cb[k])).collect();
+            return self.arena.add(&terms);
+        }
         let mut terms = Vec::new();
         for (fa, ca) in a.terms.clone() {
             let cb = self.express(b, fa);

@@ -37,11 +37,25 @@ pub(super) fn factor_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
             Node::Func(f, x) => a.func(f, get(&x)),
             Node::Atan2(y, x) => a.atan2(get(&y), get(&x)),
             Node::Select(c, x, y) => a.select(get(&c), get(&x), get(&y)),
+            Node::Group(x) => regroup(a, get(&x)),
             _ => n,
         };
         done.insert(n, new);
     }
     roots.iter().map(|r| done[r]).collect()
+}
+
+/// A group's operand after factoring: a sum stays one group; a product that
+/// factoring made of it (`g·F·Σ Xᵢ`) keeps its sums grouped, so the sums
+/// it is used in cannot flatten them again when they take its factors out.
+fn regroup(a: &mut Arena, x: ExprId) -> ExprId {
+    match a.node(x).clone() {
+        Node::Mul(fs) => {
+            let fs: Vec<ExprId> = fs.iter().map(|&f| a.group(f)).collect();
+            a.mul(&fs)
+        }
+        _ => a.group(x),
+    }
 }
 
 /// A term as (coefficient, [(base, exponent)]).

@@ -188,6 +188,7 @@ pub(super) fn build(model: &Model) -> Program {
     Program {
         constraints,
         trig: crate::trig::Trig::default(),
+        formulation: model.formulation.name(),
         model_name: model.name.clone(),
         source_file: model.file.clone(),
         nq: n,
@@ -418,6 +419,13 @@ impl<'a> Lowerer<'a> {
             if !self.temps.contains(&e) || self.var_of.contains_key(&e) {
                 continue;
             }
+            // A group is its operand: share the operand's temporary.
+            if let Node::Group(x) = *self.arena.node(e)
+                && let Some(&v) = self.var_of.get(&x)
+            {
+                self.var_of.insert(e, v);
+                continue;
+            }
             if let Some(&p) = self.partner.get(&e) {
                 let (sin, cos) = if matches!(self.arena.node(e), Node::Func(Func::Sin, _)) {
                     (e, p)
@@ -488,6 +496,7 @@ impl<'a> Lowerer<'a> {
     fn build_signed(&mut self, e: ExprId) -> (bool, Expr) {
         match self.arena.node(e).clone() {
             Node::Add(terms) => (false, self.sum(&terms)),
+            Node::Group(x) => (false, self.operand(x)),
             Node::Mul(fs) => self.product(&fs),
             // The shared sqrt itself.
             Node::Pow(b, _) if self.sqrt_of.get(&b) == Some(&e) => {

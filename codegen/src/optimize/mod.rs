@@ -156,6 +156,9 @@ pub struct Program {
     pub constraints: Vec<String>,
     /// How the emitters and the tape compute sin and cos.
     pub trig: crate::trig::Trig,
+    /// Which derivation M and f came from (`"recursive"` or `"lagrange"`),
+    /// recorded in the manifest.
+    pub formulation: &'static str,
 }
 
 /// Relative pivot tolerance of the generated solve: M is declared singular
