@@ -9,8 +9,30 @@ use support::{close, fixture, load_model};
 const TOL: f64 = 1e-11;
 
 fn check(name: &str) {
-    let model = load_model(name);
-    let fx = fixture(name);
+    check_against(&load_model(name), &fixture(name), name);
+}
+
+/// A relative-angle tree of tests/reference/trees/, derived with the given
+/// formulation, against its SymPy fixture (KanesMethod, which gives
+/// LagrangesMethod's M and f; tests/reference/sympy_trees.py).
+fn check_tree(name: &str, formulation: &str) {
+    let dir = support::root().join("tests/reference/trees");
+    let src = std::fs::read_to_string(dir.join(format!("{name}.rs"))).unwrap();
+    let open = src.find('{').unwrap();
+    let src = format!(
+        "{}{{\n    formulation(\"{formulation}\");{}",
+        &src[..open],
+        &src[open + 1..]
+    );
+    let model = sinew_codegen::parse_model(&src, &format!("{name}.rs"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(model.formulation.name(), formulation);
+    let text = std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap();
+    let fx: serde_json::Value = serde_json::from_str(&text).unwrap();
+    check_against(&model, &fx, &format!("{name} ({formulation})"));
+}
+
+fn check_against(model: &sinew_codegen::Model, fx: &serde_json::Value, name: &str) {
     let names: Vec<&str> = fx["coordinates"]
         .as_array()
         .unwrap()
@@ -54,6 +76,15 @@ fn check(name: &str) {
         for (i, (a, b)) in e.mass_matrix.iter().zip(&m_ref).enumerate() {
             pairs.push((format!("M[{i}]"), *a, *b));
         }
+        // Lengths and names first: a zip would silently compare a prefix.
+        assert_eq!(nums(&p["f"]).len(), n, "{name}: f length");
+        assert_eq!(nums(&p["qdd"]).len(), n, "{name}: qdd length");
+        let out_names: Vec<&String> = p["outputs"].as_object().unwrap().keys().collect();
+        let mut mine: Vec<&String> = model.outputs.iter().map(|o| &o.name).collect();
+        let mut theirs = out_names.clone();
+        mine.sort();
+        theirs.sort();
+        assert_eq!(mine, theirs, "{name}: output names");
         for (i, (a, b)) in e.forcing.iter().zip(nums(&p["f"])).enumerate() {
             pairs.push((format!("f[{i}]"), *a, b));
         }
@@ -181,6 +212,22 @@ fn geodesic_lengths_and_end_vectors_match_sympy() {
                     "{kind} {k} output {i}: {a} vs SymPy {b}"
                 );
             }
+        }
+    }
+}
+
+#[test]
+fn relative_angle_trees_match_sympy_by_both_derivations() {
+    for name in [
+        "planar_chain_3",
+        "planar_chain_6",
+        "spatial_chain_3",
+        "spatial_chain_6",
+        "branched_tree",
+        "cart_pendulum",
+    ] {
+        for formulation in ["recursive", "lagrange"] {
+            check_tree(name, formulation);
         }
     }
 }
