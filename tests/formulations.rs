@@ -333,3 +333,48 @@ fn a_non_tree_falls_back_to_lagrange_and_asking_for_recursive_says_why() {
     assert!(msg.contains("shared.rs:2:"), "{msg}");
     assert!(msg.contains("needs a kinematic tree"), "{msg}");
 }
+
+#[test]
+fn generated_rhs_of_trees_solves_what_the_evaluator_solves() {
+    // The rhs (straight-line code through the tape, with its LDLᵀ in a
+    // fill-reducing order for branched trees) against an LU solve of the
+    // evaluated M and f.
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    use sinew_codegen::optimize::{Kind, Program};
+    let dir = support::root().join("tests/reference/trees");
+    for name in [
+        "branched_tree",
+        "planar_chain_6",
+        "spatial_chain_6",
+        "cart_pendulum",
+    ] {
+        let src = std::fs::read_to_string(dir.join(format!("{name}.rs"))).unwrap();
+        let model = parse(&src);
+        assert_eq!(model.formulation, Formulation::Recursive, "{name}");
+        let program = Program::build(&model);
+        let tape = Tape::new(&program);
+        let mut regs = Registers::default();
+        let p = model.default_params();
+        let mut c = vec![0.0; program.nc];
+        tape.run(Kind::Prepare, &[], &[], &[], &p, &mut c, &mut regs)
+            .unwrap();
+        let ev = model.evaluator();
+        let n = model.nq();
+        let mut rng = Rng(7);
+        for _ in 0..30 {
+            let q: Vec<f64> = (0..n).map(|_| rng.range(-1.5, 1.5)).collect();
+            let qd: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
+            let mut xd = vec![0.0; 2 * n];
+            tape.run(Kind::Rhs, &q, &qd, &c, &[], &mut xd, &mut regs)
+                .unwrap();
+            let e = ev.evaluate(&p, &q, &qd).unwrap();
+            let scale = e.qdd.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+            for (i, (a, b)) in xd[n..].iter().zip(&e.qdd).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-10 * scale,
+                    "{name} qdd[{i}]: {a} vs {b}"
+                );
+            }
+        }
+    }
+}

@@ -1,7 +1,10 @@
 //! The solve of M q̈ = f, unrolled for the model's n: an LDLᵀ factorization
 //! of the symmetric M (no square roots), forward and back substitution.
 //! Entries known to be zero are folded away, so a diagonal M costs one
-//! reciprocal and one product per coordinate.
+//! reciprocal and one product per coordinate, and the coordinates are
+//! eliminated in a minimum-degree order when that fills in fewer entries
+//! than their own order: a branched tree's M (unrelated branches are zero)
+//! then factors leaves first with no fill-in at all, as Featherstone's LTDL.
 
 // Matrix code reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -52,10 +55,90 @@ fn bind(stmts: &mut Vec<Stmt>, n_vars: &mut u32, value: Expr) -> Expr {
     }
 }
 
+/// The entries L gets when the coordinates are eliminated in `order`.
+fn fill(pattern: &[Vec<bool>], order: &[usize]) -> usize {
+    let n = pattern.len();
+    let mut adj = pattern.to_vec();
+    let mut gone = vec![false; n];
+    let mut count = 0;
+    for &v in order {
+        let nb: Vec<usize> = (0..n)
+            .filter(|&u| u != v && adj[v][u] && !gone[u])
+            .collect();
+        count += nb.len();
+        for &a in &nb {
+            for &b in &nb {
+                adj[a][b] = true;
+            }
+        }
+        gone[v] = true;
+    }
+    count
+}
+
+/// Greedy minimum degree: the coordinate with the fewest remaining
+/// neighbours next (the later one on ties, so leaves declared after their
+/// parents go first).
+fn minimum_degree(pattern: &[Vec<bool>]) -> Vec<usize> {
+    let n = pattern.len();
+    let mut adj = pattern.to_vec();
+    let mut gone = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    for _ in 0..n {
+        let degree = |v: usize, adj: &[Vec<bool>], gone: &[bool]| {
+            (0..n).filter(|&u| u != v && adj[v][u] && !gone[u]).count()
+        };
+        let v = (0..n)
+            .filter(|&v| !gone[v])
+            .min_by_key(|&v| (degree(v, &adj, &gone), std::cmp::Reverse(v)))
+            .expect("a coordinate remains");
+        let nb: Vec<usize> = (0..n)
+            .filter(|&u| u != v && adj[v][u] && !gone[u])
+            .collect();
+        for &a in &nb {
+            for &b in &nb {
+                adj[a][b] = true;
+            }
+        }
+        gone[v] = true;
+        order.push(v);
+    }
+    order
+}
+
 /// Appends the solve and returns q̈ as leaf expressions. `m` is the full
 /// symmetric matrix (only its lower triangle is read); its entries and `f`'s
 /// are leaves.
 pub(super) fn ldlt(
+    stmts: &mut Vec<Stmt>,
+    n_vars: &mut u32,
+    m: &[Vec<Expr>],
+    f: &[Expr],
+    recip_const: &mut dyn FnMut(u32) -> u32,
+) -> Vec<Expr> {
+    let n = f.len();
+    let pattern: Vec<Vec<bool>> = (0..n)
+        .map(|i| (0..n).map(|j| !is_zero(&m[i][j])).collect())
+        .collect();
+    let natural: Vec<usize> = (0..n).collect();
+    let order = minimum_degree(&pattern);
+    if fill(&pattern, &order) >= fill(&pattern, &natural) {
+        return ldlt_in_order(stmts, n_vars, m, f, recip_const);
+    }
+    let pm: Vec<Vec<Expr>> = order
+        .iter()
+        .map(|&i| order.iter().map(|&j| m[i][j].clone()).collect())
+        .collect();
+    let pf: Vec<Expr> = order.iter().map(|&i| f[i].clone()).collect();
+    let px = ldlt_in_order(stmts, n_vars, &pm, &pf, recip_const);
+    let mut x = vec![Expr::Lit(0.0); n];
+    for (k, &i) in order.iter().enumerate() {
+        x[i] = px[k].clone();
+    }
+    x
+}
+
+fn ldlt_in_order(
     stmts: &mut Vec<Stmt>,
     n_vars: &mut u32,
     m: &[Vec<Expr>],
@@ -138,4 +221,42 @@ pub(super) fn ldlt(
         x[i] = bind(stmts, n_vars, minus_sum(&y[i], prods));
     }
     x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tree_pattern() -> Vec<Vec<bool>> {
+        // 0 — 1 — {2 — 3, 4 — 5}: a trunk with two branches of two.
+        let parent = [None, Some(0), Some(1), Some(2), Some(1), Some(4)];
+        let anc = |mut j: usize, i: usize| loop {
+            if j == i {
+                return true;
+            }
+            match parent[j] {
+                Some(p) => j = p,
+                None => return false,
+            }
+        };
+        (0..6)
+            .map(|i| (0..6).map(|j| anc(i, j) || anc(j, i)).collect())
+            .collect()
+    }
+
+    #[test]
+    fn a_tree_factors_leaves_first_without_fill_in() {
+        let p = tree_pattern();
+        let nonzeros_below = (0..6).map(|i| (0..i).filter(|&j| p[i][j]).count()).sum();
+        let md = minimum_degree(&p);
+        assert_eq!(fill(&p, &md), nonzeros_below);
+        assert!(fill(&p, &[0, 1, 2, 3, 4, 5]) > nonzeros_below);
+    }
+
+    #[test]
+    fn a_dense_matrix_keeps_its_own_order() {
+        let p = vec![vec![true; 4]; 4];
+        let natural = [0, 1, 2, 3];
+        assert_eq!(fill(&p, &minimum_degree(&p)), fill(&p, &natural));
+    }
 }
