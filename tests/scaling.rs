@@ -43,3 +43,30 @@ fn single_link_matches_the_pendulum_formula() {
         e.forcing[0]
     );
 }
+
+/// rhs operations of a sample chain (it must take the recursive path).
+fn rhs_ops(src: &str) -> usize {
+    use sinew_codegen::optimize::{Kind, Program};
+    let m = sinew_codegen::parse_model(src, "chain.rs").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.formulation, sinew_codegen::Formulation::Recursive);
+    Program::build(&m).function(Kind::Rhs).op_counts().total()
+}
+
+#[test]
+fn recursive_chains_stay_within_their_operation_bounds() {
+    // Lagrange's method gave 76,336 rhs operations at N = 12 and 521,048
+    // at N = 20 for the planar chain, 84,157 for the 3-D one at N = 12.
+    use sinew_codegen::samples::{n_link_chain, spatial_chain};
+    let planar12 = rhs_ops(&n_link_chain(12));
+    let planar20 = rhs_ops(&n_link_chain(20));
+    let spatial12 = rhs_ops(&spatial_chain(12));
+    assert!(planar12 <= 4_000, "planar N = 12: {planar12}");
+    assert!(planar20 <= 8_000, "planar N = 20: {planar20}");
+    assert!(spatial12 <= 8_000, "3-D N = 12: {spatial12}");
+    // The dense LDLᵀ is cubic; the derivation itself is at most quadratic.
+    let planar10 = rhs_ops(&n_link_chain(10));
+    assert!(
+        planar20 < 8 * planar10,
+        "N = 10: {planar10}, N = 20: {planar20}"
+    );
+}

@@ -1,5 +1,6 @@
-//! Derivation time: the seed model from source to M and f, and the N-link
-//! chain for N up to 20 (prints the node counts for the README's table).
+//! Derivation time: the seed model from source to M and f, and the planar
+//! and 3-D N-link chains for N up to 20 (prints node and rhs operation
+//! counts for the README's table).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 
@@ -15,17 +16,31 @@ fn seed(c: &mut Criterion) {
 }
 
 fn chain(c: &mut Criterion) {
-    let mut g = c.benchmark_group("derive/n_link_chain");
-    g.sample_size(10);
-    for n in [1usize, 2, 4, 8, 12, 16, 20] {
-        let src = sinew_codegen::samples::n_link_chain(n);
-        let m = sinew_codegen::lang::parse_model(&src, "chain.rs").unwrap();
-        eprintln!("n_link_chain N={n}: {} nodes", m.node_count());
-        g.bench_with_input(BenchmarkId::from_parameter(n), &src, |b, src| {
-            b.iter(|| sinew_codegen::lang::parse_model(src, "chain.rs").unwrap())
-        });
+    use sinew_codegen::optimize::{Kind, Program};
+    for (family, make) in [
+        (
+            "n_link_chain",
+            sinew_codegen::samples::n_link_chain as fn(usize) -> String,
+        ),
+        ("spatial_chain", sinew_codegen::samples::spatial_chain),
+    ] {
+        let mut g = c.benchmark_group(format!("derive/{family}"));
+        g.sample_size(10);
+        for n in [1usize, 2, 4, 8, 12, 16, 20] {
+            let src = make(n);
+            let m = sinew_codegen::lang::parse_model(&src, "chain.rs").unwrap();
+            let ops = Program::build(&m).function(Kind::Rhs).op_counts().total();
+            eprintln!(
+                "{family} N={n}: {} nodes, {} derivation, rhs {ops} operations",
+                m.node_count(),
+                m.formulation.name()
+            );
+            g.bench_with_input(BenchmarkId::from_parameter(n), &src, |b, src| {
+                b.iter(|| sinew_codegen::lang::parse_model(src, "chain.rs").unwrap())
+            });
+        }
+        g.finish();
     }
-    g.finish();
 }
 
 /// Everything `sinew emit` does for the seed: parse, derive, optimize, and

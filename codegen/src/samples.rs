@@ -4,7 +4,24 @@
 /// q_i, each link a rigid body (mass m_i at its middle, inertia I_i), gravity
 /// along −N.y, and a spring muscle from a ground point to the chain's tip.
 pub fn n_link_chain(n: usize) -> String {
-    let mut s = String::from("fn n_link_chain() {\n");
+    chain(n, "n_link_chain", false)
+}
+
+/// The same chain in 3-D: joint i turns about the x, y, z axis of link i−1
+/// in turn, and each link's inertia is a full diagonal (I_i/4, I_i, I_i).
+pub fn spatial_chain(n: usize) -> String {
+    chain(n, "spatial_chain", true)
+}
+
+fn chain(n: usize, name: &str, spatial: bool) -> String {
+    let axis = |i: usize| {
+        if spatial {
+            ["x", "y", "z"][(i - 1) % 3]
+        } else {
+            "z"
+        }
+    };
+    let mut s = format!("fn {name}() {{\n");
     for i in 1..=n {
         s.push_str(&format!(
             "    let q{i} = coordinate({:.2}, 0.0);\n",
@@ -20,14 +37,20 @@ pub fn n_link_chain(n: usize) -> String {
     let mut joint = "O".to_string();
     for i in 1..=n {
         s.push_str(&format!(
-            "    let A{i} = {frame}.orient_axis({frame}.z, q{i});\n"
+            "    let A{i} = {frame}.orient_axis({frame}.{}, q{i});\n",
+            axis(i)
         ));
         s.push_str(&format!(
             "    let G{i} = {joint}.locate(l{i} / 2 * A{i}.x);\n"
         ));
         s.push_str(&format!("    let P{i} = {joint}.locate(l{i} * A{i}.x);\n"));
+        let inertia = if spatial {
+            format!("I{i} / 4, I{i}, I{i}")
+        } else {
+            format!("0, 0, I{i}")
+        };
         s.push_str(&format!(
-            "    rigid_body(G{i}, A{i}, m{i}, inertia(A{i}, 0, 0, I{i}));\n"
+            "    rigid_body(G{i}, A{i}, m{i}, inertia(A{i}, {inertia}));\n"
         ));
         frame = format!("A{i}");
         joint = format!("P{i}");

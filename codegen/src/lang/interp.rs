@@ -820,7 +820,7 @@ impl Interp<'_> {
         // Small trees are derived both ways and keep the shorter equations:
         // Lagrange's canonical forms can beat the recursion on a body or two
         // (a particle on a sphere), never on a chain.
-        let before = (asked.is_none() && nq <= COMPARE_BELOW).then(|| self.mech.clone());
+        let before = (asked.is_none() && nq < COMPARE_BELOW).then(|| self.mech.clone());
         let tree = match (asked, n_frame) {
             (Some(Formulation::Lagrange), _) => Err("asked for by the model".to_string()),
             (_, None) => Err("the model has no bodies".to_string()),

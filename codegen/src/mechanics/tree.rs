@@ -572,10 +572,18 @@ impl Mechanics {
                 let r = k.rot[f];
                 let (w, al) = (k.omega[f], k.alpha[f]);
                 let a = &mut k.m.arena;
-                // Ī in inertial components: R Ī Rᵀ.
+                // Ī in inertial components, R Ī Rᵀ, computed once per pair
+                // of indices: the mirrored entry is the same expression.
                 let ri = frame::matmul(a, &r, &ib);
-                let i_n = frame::matmul(a, &ri, &frame::transpose(&r));
-                let i_n = group_mat(a, i_n);
+                let mut i_n = [[z; 3]; 3];
+                for p in 0..3 {
+                    for q in p..3 {
+                        let t: Vec<ExprId> = (0..3).map(|k| a.mul2(ri[p][k], r[q][k])).collect();
+                        let e = a.add(&t);
+                        i_n[p][q] = a.group(e);
+                        i_n[q][p] = i_n[p][q];
+                    }
+                }
                 for r in 0..3 {
                     for s in 0..3 {
                         j[r][s] = a.add2(j[r][s], i_n[r][s]);
