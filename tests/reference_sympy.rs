@@ -24,8 +24,8 @@ fn check_tree(name: &str, formulation: &str) {
         &src[..open],
         &src[open + 1..]
     );
-    let model = sinew_codegen::parse_model(&src, &format!("{name}.rs"))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let model =
+        sinew_codegen::parse_model(&src, &format!("{name}.rs")).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(model.formulation.name(), formulation);
     let text = std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap();
     let fx: serde_json::Value = serde_json::from_str(&text).unwrap();
