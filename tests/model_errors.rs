@@ -264,3 +264,25 @@ fn every_independent_mistake_is_reported_once() {
     assert!(rest[1].starts_with("m.rs:9:17: error: "), "{rest:?}");
     assert!(d.to_string().contains("unknown function `sinn`"));
 }
+
+#[test]
+fn a_coordinate_with_no_inertia_is_refused_at_its_declaration() {
+    // Regression: M had a literal zero pivot, the C got `t1 * inf` and the
+    // Rust emitter panicked. `s` moves nothing with a mass.
+    let src = "fn m() {
+    let q = coordinate(0.1, 0.0);
+    let s = coordinate(0.2, 0.0);
+    let N = ReferenceFrame::inertial();
+    let O = Point::fixed();
+    let A = N.orient_axis(N.z, q);
+    particle(O.locate(A.x), 1);
+    potential_energy(s.powi(2));
+}
+";
+    let h = match parse_model(src, "m.rs") {
+        Ok(_) => panic!("expected an error"),
+        Err(d) => d.headline(),
+    };
+    assert!(h.starts_with("m.rs:3:13: error: "), "{h}");
+    assert!(h.contains("`s` has no inertia"), "{h}");
+}

@@ -54,6 +54,8 @@ pub(super) struct Interp<'a> {
     pub bodies: Vec<(RigidBody, Span)>,
     pub kinetic: Vec<ExprId>,
     pub potential: Vec<ExprId>,
+    /// Where each coordinate was declared (its `coordinate` call).
+    coordinate_spans: Vec<Span>,
     /// `formulation("…")`: the derivation asked for (`None` for auto).
     pub formulation: Option<(Option<Formulation>, Span)>,
     pub gravity: Option<(Vector, Span)>,
@@ -86,6 +88,7 @@ pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> 
         particles: Vec::new(),
         bodies: Vec::new(),
         kinetic: Vec::new(),
+        coordinate_spans: Vec::new(),
         formulation: None,
         potential: Vec::new(),
         gravity: None,
@@ -316,6 +319,7 @@ impl Interp<'_> {
             )?;
         }
         let q = self.mech.arena.new_coord(name);
+        self.coordinate_spans.push(call.func.span());
         self.coordinates.push(Coordinate {
             name: name.to_string(),
             initial_value: init[0],
@@ -889,6 +893,19 @@ impl Interp<'_> {
                 (t, v, eqs, Formulation::Lagrange, why)
             }
         };
+        // A coordinate nothing with inertia moves has a zero row in M: its
+        // acceleration is undefined at every state, a mistake in the model.
+        for i in 0..nq {
+            if self.mech.arena.is_zero(eqs.mass_matrix[i * nq + i]) {
+                let name = self.coordinates[i].name.clone();
+                return Err(self.err(
+                    self.coordinate_spans[i],
+                    format!(
+                        "`{name}` has no inertia: nothing with a mass or an inertia moves with it, so M is singular everywhere (attach a particle or a body that it moves, or give a `kinetic_energy` in `{name}.dt()`)"
+                    ),
+                ));
+            }
+        }
         let name = func.sig.ident.to_string();
         let scene = self.scene();
         Ok(Model {
