@@ -104,3 +104,67 @@ proptest! {
         let _ = sinew_codegen::lang::parse_model(&wrapped, "fuzz.rs");
     }
 }
+
+/// Parses, derives, prints, optimizes and renders every file of `src`.
+fn through_the_pipeline(src: &str) -> sinew_codegen::Model {
+    let m = sinew_codegen::parse_model(src, "edge.rs").unwrap_or_else(|e| panic!("{e}"));
+    for e in [m.forcing[0], m.potential_energy, m.kinetic_energy] {
+        let _ = m.arena.to_sympy(e);
+        let _ = m.arena.to_latex(e);
+    }
+    let p = sinew_codegen::optimize::Program::build(&m);
+    let _ = sinew_codegen::builder::render(&p, true, true, true);
+    m
+}
+
+#[test]
+fn i64_min_as_a_coefficient_does_not_overflow() {
+    // Regression: `show` panicked in print.rs and `emit` in factor.rs on
+    // abs(i64::MIN).
+    let m = through_the_pipeline(
+        "fn edge() {
+            let q = coordinate(0.1, 0.0);
+            kinetic_energy(q.dt().powi(2) / 2);
+            potential_energy((-9223372036854775807 - 1) * q);
+        }",
+    );
+    let e = m.evaluate(&[], &[0.1], &[0.0]).unwrap();
+    assert_eq!(e.forcing[0], 9223372036854775808.0);
+}
+
+#[test]
+fn rational_denominators_whose_lcm_leaves_i64_do_not_wrap() {
+    // Regression: the common-factor pass multiplied the two denominators in
+    // i64, which wraps in a release build (a wrong result).
+    let m = through_the_pipeline(
+        "fn edge() {
+            let q = coordinate(0.1, 0.0);
+            kinetic_energy(q.dt().powi(2) / 2);
+            potential_energy(q.powi(2) / 1099511627775 + q.powi(3) / 9223372036854775783);
+        }",
+    );
+    let q = 0.7f64;
+    let want = -(2.0 * q / 1099511627775.0 + 3.0 * q * q / 9223372036854775783.0);
+    let e = m.evaluate(&[], &[q], &[0.0]).unwrap();
+    assert!(
+        (e.forcing[0] - want).abs() <= 1e-15 * want.abs(),
+        "{} vs {want}",
+        e.forcing[0]
+    );
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    use sinew_codegen::optimize::{Kind, Program};
+    let p = Program::build(&m);
+    let tape = Tape::new(&p);
+    let mut regs = Registers::default();
+    let mut c = vec![0.0; p.nc];
+    tape.run(Kind::Prepare, &[], &[], &[], &[], &mut c, &mut regs)
+        .unwrap();
+    let mut f = [0.0];
+    tape.run(Kind::Forcing, &[q], &[0.0], &c, &[], &mut f, &mut regs)
+        .unwrap();
+    assert!(
+        (f[0] - want).abs() <= 1e-14 * want.abs(),
+        "tape {} vs {want}",
+        f[0]
+    );
+}

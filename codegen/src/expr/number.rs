@@ -31,8 +31,13 @@ impl Rational {
     pub const MINUS_ONE: Rational = Rational { num: -1, den: 1 };
     pub const HALF: Rational = Rational { num: 1, den: 2 };
 
+    /// The integer `n`; i64::MIN (whose magnitude is no i64) is clamped to
+    /// −i64::MAX, and callers that can meet it go through [`Rational::new`].
     pub fn integer(n: i64) -> Rational {
-        Rational { num: n, den: 1 }
+        Rational {
+            num: n.max(-i64::MAX),
+            den: 1,
+        }
     }
 
     /// `num/den` reduced; `None` when `den == 0` or the result leaves i64.
@@ -45,6 +50,11 @@ impl Rational {
         if d < 0 {
             n = -n;
             d = -d;
+        }
+        // i64::MIN is left out so that negating or taking the magnitude of
+        // a numerator can never overflow.
+        if n == i64::MIN as i128 {
+            return None;
         }
         Some(Rational {
             num: i64::try_from(n).ok()?,

@@ -93,11 +93,13 @@ fn factor_one(a: &mut Arena, terms: &[ExprId]) -> ExprId {
             g = None;
             break;
         };
+        // In i128: the lcm of two i64 denominators can leave i64 (it would
+        // wrap in a release build), and the bound below drops it anyway.
         g = Some(match g {
-            None => (r.numer().abs(), r.denom()),
+            None => (r.numer().unsigned_abs() as i64, r.denom()),
             Some((n, d)) => {
-                let l = d / gcd(d, r.denom()) * r.denom();
-                (gcd(n, r.numer()), l)
+                let l = (d as i128) / (gcd(d, r.denom()) as i128) * (r.denom() as i128);
+                (gcd(n, r.numer()), l.min(i64::MAX as i128) as i64)
             }
         });
         if g.is_some_and(|(_, d)| d > 1 << 40) {
