@@ -286,3 +286,21 @@ fn a_coordinate_with_no_inertia_is_refused_at_its_declaration() {
     assert!(h.starts_with("m.rs:3:13: error: "), "{h}");
     assert!(h.contains("`s` has no inertia"), "{h}");
 }
+
+#[test]
+fn model_names_that_cannot_name_generated_code_are_refused() {
+    // Regression: `fn r#match()` panicked in format_ident! (and would have
+    // made invalid C).
+    for (src, fragment) in [
+        ("fn r#match() {\n}\n", "raw identifier"),
+        ("fn __model() {\n}\n", "underscore"),
+        ("fn self_() {\n}\n", "`Self`"),
+    ] {
+        let h = match parse_model(src, "m.rs") {
+            Ok(_) => panic!("expected an error for {src}"),
+            Err(d) => d.headline(),
+        };
+        assert!(h.starts_with("m.rs:1:4: error: "), "{h}");
+        assert!(h.contains(fragment), "{h}");
+    }
+}

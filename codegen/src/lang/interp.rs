@@ -75,7 +75,35 @@ pub(super) struct Interp<'a> {
 
 pub(super) type R<T> = Result<T, Diagnostic>;
 
+/// Why a model function's name cannot name generated code, if it cannot.
+/// The name becomes the C prefix (`<name>_rhs`) and, in CamelCase, the Rust
+/// type: a raw identifier (`r#match`), a leading underscore (reserved in C
+/// with what follows) or a name with no letters left in CamelCase is refused.
+fn bad_model_name(name: &str) -> Option<String> {
+    if let Some(plain) = name.strip_prefix("r#") {
+        return Some(format!(
+            "model name `{name}` is a raw identifier; `{plain}` is a keyword, so choose another name (it names the generated type and C functions)"
+        ));
+    }
+    if name.starts_with('_') {
+        return Some(format!(
+            "model name `{name}` starts with an underscore, which C reserves for its own names in `{name}_rhs`; choose a name that starts with a letter"
+        ));
+    }
+    // The CamelCase type joins the parts between underscores.
+    let parts: Vec<&str> = name.split('_').filter(|s| !s.is_empty()).collect();
+    if matches!(parts.as_slice(), ["self" | "Self"]) {
+        return Some(format!(
+            "model name `{name}` would name the Rust type `Self`, a keyword; choose another name"
+        ));
+    }
+    None
+}
+
 pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> R<Model> {
+    if let Some(msg) = bad_model_name(&func.sig.ident.to_string()) {
+        return Err(diag(func.sig.ident.span(), msg));
+    }
     let mut it = Interp {
         mech: Mechanics::new(),
         diag,
