@@ -246,6 +246,14 @@ fn simulate_reports_bad_input_in_one_line() {
         (vec!["--set", "Q=1"], "unknown name `Q`"),
         (vec!["--method", "euler"], "--method must be"),
         (vec!["--t-end=-1"], "--t-end must be positive"),
+        // Regressions: an overflowing grid panicked ("capacity overflow"),
+        // a fine one tried to allocate 240 TB.
+        (vec!["--t-end", "1e300", "--dt-out", "1e-300"], "--dt-out"),
+        (vec!["--t-end", "1e6", "--dt-out", "1e-7"], "samples"),
+        (
+            vec!["--t-end", "1e9", "--method", "rk4", "--dt-out", "1e-9"],
+            "samples",
+        ),
     ] {
         let mut all = vec!["simulate", "examples/models/sphere_muscle.rs", "--out", d];
         all.extend(args.iter().copied());

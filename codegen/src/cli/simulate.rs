@@ -86,12 +86,25 @@ pub fn run(model: &Model, args: &Args) -> i32 {
     }
 }
 
+/// The most output samples a run keeps in memory (each a state and its
+/// outputs; 10⁷ samples of the seed are about 0.5 GB).
+const MAX_SAMPLES: usize = 10_000_000;
+
 fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     if !(a.t_end > 0.0 && a.t_end.is_finite()) {
         return Err(format!("--t-end must be positive, got {}", a.t_end));
     }
     if !(a.dt_out > 0.0 && a.dt_out <= a.t_end) {
         return Err(format!("--dt-out must be in (0, t-end], got {}", a.dt_out));
+    }
+    let samples = integrate::Trajectory::points(a.dt_out, a.t_end);
+    if samples > MAX_SAMPLES {
+        return Err(format!(
+            "--dt-out {} over --t-end {} makes {:.3e} samples; at most {MAX_SAMPLES} are kept (raise --dt-out)",
+            a.dt_out,
+            a.t_end,
+            a.t_end / a.dt_out
+        ));
     }
     let n = model.nq();
     let pnames: Vec<String> = model.parameters.iter().map(|p| p.name.clone()).collect();

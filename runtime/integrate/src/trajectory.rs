@@ -19,15 +19,17 @@ impl Trajectory {
     /// An empty trajectory for the grid from `t0 = 0` to `t_end` by `dt`,
     /// holding `x0` as its first point. Room for every point is reserved
     /// now, so sampling during the run does not reallocate.
+    ///
+    /// A grid too fine to count in a `usize` (`t_end / dt` of 1e600) is
+    /// clamped rather than overflowing; callers that write it out should
+    /// bound [`Trajectory::points`] first, as `sinew simulate` does.
     pub fn new(x0: &[f64], dt: f64, t_end: f64) -> Trajectory {
-        let n_points = if dt > 0.0 {
-            (t_end / dt).round() as usize + 1
-        } else {
-            1
-        };
-        let mut x = Vec::with_capacity(n_points);
+        let n_points = Self::points(dt, t_end);
+        // Reserve what is sure to be used soon, not a grid of 1e13 points.
+        let reserve = n_points.min(1 << 16);
+        let mut x = Vec::with_capacity(reserve);
         x.push(x0.to_vec());
-        let mut t = Vec::with_capacity(n_points);
+        let mut t = Vec::with_capacity(reserve);
         t.push(0.0);
         Trajectory {
             t,
@@ -35,6 +37,22 @@ impl Trajectory {
             dt,
             t_end,
             n_points,
+        }
+    }
+
+    /// The number of grid points from 0 to `t_end` by `dt` (at least one;
+    /// clamped to `usize::MAX / 2` for grids that do not fit).
+    pub fn points(dt: f64, t_end: f64) -> usize {
+        if dt.is_nan() || dt <= 0.0 {
+            return 1;
+        }
+        let k = (t_end / dt).round();
+        if k.is_finite() && k >= 0.0 && k < (usize::MAX / 2) as f64 {
+            k as usize + 1
+        } else if k.is_finite() && k < 0.0 {
+            1
+        } else {
+            usize::MAX / 2
         }
     }
 
