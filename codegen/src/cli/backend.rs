@@ -86,19 +86,15 @@ struct CFunctions {
 
 impl CFunctions {
     fn build(program: &Program) -> Result<CFunctions, String> {
-        let dir = std::env::temp_dir().join(format!(
-            "sinew-{}-{}",
-            program.model_name,
-            std::process::id()
-        ));
-        let result = Self::build_in(program, &dir);
-        let _ = std::fs::remove_dir_all(&dir);
-        result
+        // A private directory (mode 0700 on Unix) with an unpredictable
+        // name, made atomically: no other local user can plant a library
+        // where we compile and load ours. Removed when it drops.
+        let dir = private_build_dir(&program.model_name)?;
+        Self::build_in(program, dir.path())
     }
 
     fn build_in(program: &Program, dir: &Path) -> Result<CFunctions, String> {
         let name = &program.model_name;
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         for (ext, text) in render(program, false, true, false) {
             let path = dir.join(format!("{name}.{ext}"));
             std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -139,6 +135,20 @@ impl CFunctions {
             assert_eq!(have, want, "{name}: wrong length for the C backend");
         }
     }
+}
+
+/// A fresh private directory to compile a model's C in (see `build`).
+fn private_build_dir(model: &str) -> Result<tempfile::TempDir, String> {
+    let prefix = format!("sinew-{model}-");
+    let mut b = tempfile::Builder::new();
+    b.prefix(&prefix);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o700));
+    }
+    b.tempdir()
+        .map_err(|e| format!("--backend c: cannot make a private build directory: {e}"))
 }
 
 /// Reads symbol `name` as a `T`.
@@ -238,6 +248,26 @@ impl Functions for CFunctions {
         match unsafe { (self.outputs)(x.as_ptr(), c.as_ptr(), y.as_mut_ptr()) } {
             0 => Ok(()),
             code => Err(code),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_c_build_directory_is_private_and_unpredictable() {
+        // Regression: a fixed `sinew-{model}-{pid}` in the shared temporary
+        // directory could be raced by another local user.
+        let a = private_build_dir("m").unwrap();
+        let b = private_build_dir("m").unwrap();
+        assert_ne!(a.path(), b.path());
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(a.path()).unwrap().permissions().mode();
+            assert_eq!(mode & 0o077, 0, "mode {mode:o}");
         }
     }
 }
