@@ -77,7 +77,7 @@ macro_rules! against_sympy {
             for (a, b) in m.iter().zip(&mref) {
                 assert!(close(*a, *b), "{} M {a} vs {b}", $name);
             }
-            let e = <$ty>::energy(&x, &c);
+            let e = <$ty>::energy(&x, &c).unwrap();
             assert!(close(
                 e,
                 p["T"].as_f64().unwrap() + p["V"].as_f64().unwrap()

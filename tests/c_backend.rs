@@ -33,15 +33,16 @@ fn harness(p: &Program) -> String {
 int main(void) {{
     const double p[{up}_NP + 1] = {{{defaults}0.0}};
     const double x[{up}_NX] = {{{x}}};
-    double c[{up}_NC + 1], m[{up}_NQ * {up}_NQ], f[{up}_NQ], xd[{up}_NX], y[{up}_NY + 1];
+    double c[{up}_NC + 1], m[{up}_NQ * {up}_NQ], f[{up}_NQ], xd[{up}_NX], y[{up}_NY + 1], e;
     int i, rc = 0;
     {n}_prepare(p, c);
     rc |= {n}_mass_matrix(x, c, m);
     rc |= {n}_forcing(x, x + {up}_NQ, c, f);
     rc |= {n}_rhs(0.0, x, c, xd);
     rc |= {n}_outputs(x, c, y);
+    rc |= {n}_energy(x, c, &e);
     for (i = 0; i < {up}_NX; ++i) printf("%.17g\n", xd[i]);
-    printf("%.17g\n", {n}_energy(x, c));
+    printf("%.17g\n", e);
     return rc != 0 || {n}_abi_version() != {up}_ABI_VERSION;
 }}
 "#,
@@ -279,5 +280,50 @@ fn libm_trig_leaves_the_kernel_out_of_the_c() {
     for (a, b) in libm.iter().zip(&kernel) {
         assert!((a - b).abs() <= 1e-14 * b.abs().max(1.0), "{a} vs {b}");
     }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_non_finite_energy_is_error_2_in_c_and_an_error_in_rust() {
+    // Regression: energy never checked finiteness and returned NaN or inf,
+    // against "generated functions never return a NaN". At q̇ = 1e200 the
+    // spring's T overflows while its M and f stay finite.
+    let src = "fn spring() {\n    let x = coordinate(1.0, 0.0);\n    kinetic_energy(x.dt().powi(2) / 2);\n    potential_energy(2 * x.powi(2));\n}\n";
+    let dir = std::env::temp_dir().join(format!("sinew-c-energy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let program = write_model("spring", src, &dir);
+    let main = r#"#include <stdio.h>
+#include "spring.h"
+int main(void) {
+    double c[SPRING_NC + 1], e = 0.0, xd[2];
+    const double finite[2] = {1.0, 3.0}, huge[2] = {1.0, 1e200};
+    spring_prepare(NULL, c);
+    printf("%d\n", spring_energy(finite, c, &e));
+    printf("%.17g\n", e);
+    printf("%d\n", spring_energy(huge, c, &e));
+    printf("%d\n", spring_rhs(0.0, huge, c, xd));
+    return 0;
+}
+"#;
+    std::fs::write(dir.join("main.c"), main).unwrap();
+    let got = build_and_run("gcc", &["-std=c99", "-Wpedantic"], &dir, "spring", "energy");
+    assert_eq!(
+        got,
+        vec![0.0, 6.5, 2.0, 0.0],
+        "finite code, T + V, overflow code, rhs code"
+    );
+    // The tape, which simulate runs, keeps the same contract.
+    use sinew_codegen::optimize::Kind;
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    let tape = Tape::new(&program);
+    let mut regs = Registers::default();
+    let mut c = vec![0.0; program.nc];
+    tape.run(Kind::Prepare, &[], &[], &[], &[], &mut c, &mut regs)
+        .unwrap();
+    let mut e = [0.0];
+    assert_eq!(
+        tape.run(Kind::Energy, &[1.0], &[1e200], &c, &[], &mut e, &mut regs),
+        Err(2)
+    );
     let _ = std::fs::remove_dir_all(dir);
 }

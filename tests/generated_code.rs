@@ -86,7 +86,7 @@ macro_rules! check_model {
             let m = <$ty>::mass_matrix(&q, &cr).unwrap();
             let f = <$ty>::forcing(&q, &qd, &cr).unwrap();
             let xd = <$ty>::rhs(0.0, &x, &cr).unwrap();
-            let e = <$ty>::energy(&x, &cr);
+            let e = <$ty>::energy(&x, &cr).unwrap();
             let y = <$ty>::outputs(&x, &cr).unwrap();
             let mut cc = [0.0; $nc];
             let (mut mc, mut fc, mut xdc, mut yc) =
@@ -101,7 +101,9 @@ macro_rules! check_model {
                 );
                 assert_eq!(c::$rhs(0.0, x.as_ptr(), cc.as_ptr(), xdc.as_mut_ptr()), 0);
                 assert_eq!(c::$out(x.as_ptr(), cc.as_ptr(), yc.as_mut_ptr()), 0);
-                c::$en(x.as_ptr(), cc.as_ptr())
+                let mut e = 0.0;
+                assert_eq!(c::$en(x.as_ptr(), cc.as_ptr(), &mut e), 0);
+                e
             };
             let pairs = m
                 .iter()
@@ -296,7 +298,7 @@ fn the_system_trait_mirrors_the_inherent_functions() {
         Err(sinew::Error::WrongLength)
     );
     // SAFETY: no arguments.
-    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 1);
+    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 2);
 }
 
 #[test]
@@ -332,7 +334,7 @@ fn the_c_program_prints_what_the_rust_program_prints() {
     let cr = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
     let x = SphereMuscle::INITIAL_STATE;
     let mut rust_vals: Vec<f64> = SphereMuscle::rhs(0.0, &x, &cr).unwrap().to_vec();
-    rust_vals.push(SphereMuscle::energy(&x, &cr));
+    rust_vals.push(SphereMuscle::energy(&x, &cr).unwrap());
     rust_vals.push(SphereMuscle::outputs(&x, &cr).unwrap()[0]);
     assert_eq!(c_vals.len(), rust_vals.len(), "{text}");
     for (a, b) in c_vals.iter().zip(&rust_vals) {
@@ -458,7 +460,7 @@ fn the_static_system_gives_the_array_functions_on_nalgebra_types() {
         D::forcing_at(&q, &qd, &c).unwrap().as_slice(),
         D::forcing(&[x[0], x[1]], &[x[2], x[3]], &cr).unwrap()
     );
-    assert_eq!(D::energy_at(&x, &c).unwrap(), D::energy(&xa, &cr));
+    assert_eq!(D::energy_at(&x, &c).unwrap(), D::energy(&xa, &cr).unwrap());
     assert_eq!(
         D::outputs_at(&x, &c).unwrap().as_slice(),
         D::outputs(&xa, &cr).unwrap()

@@ -29,7 +29,11 @@ int main(void)
         printf(" %.17e", xdot[i]);
     }
     printf("\n");
-    printf("energy %.17e\n", sphere_muscle_energy(x, c));
+    double e;
+    if (sphere_muscle_energy(x, c, &e) != 0) {
+        return 1;
+    }
+    printf("energy %.17e\n", e);
     printf("L_tot %.17e\n", y[SPHERE_MUSCLE_Y_L_tot]);
     return 0;
 }

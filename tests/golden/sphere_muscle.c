@@ -225,7 +225,7 @@ int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const do
     return SPHERE_MUSCLE_OK;
 }
 
-double sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c) {
+int sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT e) {
     double t0, t1, t2, t3;
     sphere_muscle_sincos2(x[0], x[1], &t0, &t1, &t2, &t3);
     const double t4 = c[1] * t0 * t3;
@@ -238,7 +238,13 @@ double sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double
     const double t11 = c[6] + t5;
     const double t12 = c[7] + t6;
     const double t13 = c[8] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
-    return 0.5 * (c[13] * (t13 * t13) + c[1] * (c[9] * (x[2] * x[2]) + c[9] * (t0 * t0) * (x[3] * x[3])));
+    e[0] = 0.5 * (c[13] * (t13 * t13) + c[1] * (c[9] * (x[2] * x[2]) + c[9] * (t0 * t0) * (x[3] * x[3])));
+    for (int i = 0; i < 1; ++i) {
+        if (!isfinite(e[i])) {
+            return SPHERE_MUSCLE_NON_FINITE;
+        }
+    }
+    return SPHERE_MUSCLE_OK;
 }
 
 int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT y) {

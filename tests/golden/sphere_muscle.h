@@ -46,7 +46,8 @@ extern "C" {
 #endif
 
 #define SPHERE_MUSCLE_VERSION "0.1.0"
-#define SPHERE_MUSCLE_ABI_VERSION 1u
+/* Since ABI 2, <model>_energy returns a status code and writes T + V to *e. */
+#define SPHERE_MUSCLE_ABI_VERSION 2u
 
 #define SPHERE_MUSCLE_NQ 2
 #define SPHERE_MUSCLE_NX 4
@@ -88,8 +89,8 @@ int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT q, const double *
 /* xdot = [qd; M^-1 f] for x = [q; qd]. Returns 0, 1 if M is singular, 2 if not finite. */
 int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT xdot);
 
-/* T + V at x = [q; qd]. */
-double sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c);
+/* *e = T + V at x = [q; qd]. Returns 0, or 2 if it is not finite. */
+int sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT e);
 
 /* The named outputs y[NY] at x. Returns 0, or 2 if a value is not finite. */
 int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT y);

@@ -186,7 +186,8 @@ impl SphereMuscle {
     }
     /// T + V.
     #[inline]
-    pub fn energy(x: &[f64; 4], c: &[f64; 15]) -> f64 {
+    pub fn energy(x: &[f64; 4], c: &[f64; 15]) -> Result<f64, ::sinew::Error> {
+        let mut energy: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
@@ -199,9 +200,13 @@ impl SphereMuscle {
         let t12 = c[7] + t6;
         let t13 = c[8] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
-        0.5
+        energy[0] = 0.5
             * (c[13] * (t13 * t13)
-                + c[1] * (c[9] * (x[2] * x[2]) + c[9] * (t0 * t0) * (x[3] * x[3])))
+                + c[1] * (c[9] * (x[2] * x[2]) + c[9] * (t0 * t0) * (x[3] * x[3])));
+        if !energy.iter().all(|v| v.is_finite()) {
+            return Err(::sinew::Error::NonFinite);
+        }
+        Ok(energy[0])
     }
     /// The named outputs.
     #[inline]
@@ -313,11 +318,9 @@ impl ::sinew::System for SphereMuscle {
         Ok(())
     }
     fn energy(x: &[f64], c: &[f64]) -> Result<f64, ::sinew::Error> {
-        Ok(
-            Self::energy(
-                x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
-                c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
-            ),
+        Self::energy(
+            x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
         )
     }
     fn outputs(x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), ::sinew::Error> {

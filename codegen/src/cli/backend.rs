@@ -67,7 +67,7 @@ impl Functions for TapeFunctions {
 
 type PrepareFn = unsafe extern "C" fn(*const f64, *mut f64);
 type RhsFn = unsafe extern "C" fn(f64, *const f64, *const f64, *mut f64) -> i32;
-type EnergyFn = unsafe extern "C" fn(*const f64, *const f64) -> f64;
+type EnergyFn = unsafe extern "C" fn(*const f64, *const f64, *mut f64) -> i32;
 type OutputsFn = unsafe extern "C" fn(*const f64, *const f64, *mut f64) -> i32;
 type AbiFn = unsafe extern "C" fn() -> u32;
 
@@ -234,11 +234,10 @@ impl Functions for CFunctions {
         let (_, nc, nx, _) = self.sizes;
         Self::assert_lengths(&[("x", x.len(), nx), ("c", c.len(), nc)]);
         // SAFETY: as above.
-        let e = unsafe { (self.energy)(x.as_ptr(), c.as_ptr()) };
-        if e.is_finite() {
-            Ok(e)
-        } else {
-            Err(sinew_codegen::optimize::CODE_NON_FINITE)
+        let mut e = 0.0;
+        match unsafe { (self.energy)(x.as_ptr(), c.as_ptr(), &mut e) } {
+            0 => Ok(e),
+            code => Err(code),
         }
     }
     fn outputs(&mut self, x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), i32> {

@@ -34,7 +34,9 @@ fn signature(p: &Program, kind: Kind) -> String {
         Kind::Rhs => format!(
             "int {name}_rhs(double t, const double *{r} x, const double *{r} c, double *{r} xdot)"
         ),
-        Kind::Energy => format!("double {name}_energy(const double *{r} x, const double *{r} c)"),
+        Kind::Energy => {
+            format!("int {name}_energy(const double *{r} x, const double *{r} c, double *{r} e)")
+        }
         Kind::Outputs => {
             format!("int {name}_outputs(const double *{r} x, const double *{r} c, double *{r} y)")
         }
@@ -54,7 +56,7 @@ fn doc(kind: Kind) -> &'static str {
         Kind::Rhs => {
             "xdot = [qd; M^-1 f] for x = [q; qd]. Returns 0, 1 if M is singular, 2 if not finite."
         }
-        Kind::Energy => "T + V at x = [q; qd].",
+        Kind::Energy => "*e = T + V at x = [q; qd]. Returns 0, or 2 if it is not finite.",
         Kind::Outputs => "The named outputs y[NY] at x. Returns 0, or 2 if a value is not finite.",
         Kind::CheckParameters => {
             "Returns 0 if p[NP] satisfies the parameter constraints listed above, else 3 and,\n   unless violated is NULL, the index of the first constraint it breaks in *violated."
@@ -124,6 +126,7 @@ fn header(p: &Program) -> String {
     w.line("#endif");
     w.blank();
     w.line(format!("#define {up}_VERSION \"{SINEW_VERSION}\""));
+    w.line("/* Since ABI 2, <model>_energy returns a status code and writes T + V to *e. */");
     w.line(format!("#define {up}_ABI_VERSION {ABI_VERSION}u"));
     w.blank();
     for (name, v) in [
@@ -371,7 +374,7 @@ fn out_name(kind: Kind) -> &'static str {
         Kind::MassMatrix => "M",
         Kind::Forcing => "f",
         Kind::Rhs => "xdot",
-        Kind::Energy => "",
+        Kind::Energy => "e",
         Kind::Outputs => "y",
         Kind::CheckParameters => "",
     }
@@ -417,7 +420,7 @@ fn unused_args(p: &Program, f: &Function) -> Vec<&'static str> {
     if f.kind == Kind::Rhs {
         out.push("t");
     }
-    if f.n_out == 0 && f.kind != Kind::Energy {
+    if f.n_out == 0 {
         out.push(out_name(f.kind));
     }
     out
@@ -458,11 +461,7 @@ fn function(w: &mut SourceWriter, p: &Program, f: &Function) {
                 }
             }
             Stmt::Store { slot, value } => {
-                if f.kind == Kind::Energy {
-                    w.line(format!("return {};", pr(value)));
-                } else {
-                    w.line(format!("{out}[{slot}] = {};", pr(value)));
-                }
+                w.line(format!("{out}[{slot}] = {};", pr(value)));
             }
             Stmt::RequirePivot { value, scale, code } => {
                 match scale {
@@ -514,7 +513,7 @@ fn function(w: &mut SourceWriter, p: &Program, f: &Function) {
         }
     }
     match f.kind {
-        Kind::Prepare | Kind::Energy => {}
+        Kind::Prepare => {}
         _ => w.line(format!("return {up}_OK;")),
     }
     w.close("");

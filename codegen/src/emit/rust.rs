@@ -133,10 +133,10 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
                 Ok(())
             }
             fn energy(x: &[f64], c: &[f64]) -> Result<f64, ::sinew::Error> {
-                Ok(Self::energy(
+                Self::energy(
                     x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
                     c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
-                ))
+                )
             }
             fn outputs(x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), ::sinew::Error> {
                 let out: &mut [f64; #ny] = y.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
@@ -285,8 +285,10 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             quote! {
                 #[doc = #doc]
                 #[inline]
-                pub fn energy(#x: &[f64; #nx], #c_arg: &[f64; #nc]) -> f64 {
+                pub fn energy(#x: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<f64, ::sinew::Error> {
+                    let mut energy: [f64; 1] = [0.0; 1];
                     #body
+                    Ok(energy[0])
                 }
             }
         }
@@ -366,12 +368,8 @@ fn body(p: &Program, f: &Function) -> TokenStream {
             }
             Stmt::Store { slot, value } => {
                 let e = expr(p, f.kind, value);
-                if f.kind == Kind::Energy {
-                    quote!(#e)
-                } else {
-                    let i = Literal::usize_unsuffixed(*slot as usize);
-                    quote!(#out[#i] = #e;)
-                }
+                let i = Literal::usize_unsuffixed(*slot as usize);
+                quote!(#out[#i] = #e;)
             }
             Stmt::RequirePivot { value, scale, code } => {
                 let v = wrap(p, f.kind, value, 6);

@@ -166,7 +166,7 @@ pub(super) fn build(model: &Model) -> Program {
     functions.push(Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
         &[energy],
         Kind::Energy,
-        false,
+        true,
     ));
     functions.push(Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
         &outs,

@@ -14,7 +14,7 @@ fn main() -> Result<(), sinew::Error> {
         print!(" {v:e}");
     }
     println!();
-    println!("energy {:e}", SphereMuscle::energy(&x, &c));
+    println!("energy {:e}", SphereMuscle::energy(&x, &c)?);
     println!("L_tot {:e}", y[0]);
     Ok(())
 }

@@ -16,7 +16,7 @@ fn main() {
     let repeats: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(50);
     let c = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
     let x0 = SphereMuscle::INITIAL_STATE;
-    let e0 = SphereMuscle::energy(&x0, &c);
+    let e0 = SphereMuscle::energy(&x0, &c).expect("the initial energy is finite");
     // Drift is measured at the steps, so the 7th-order interpolant is not needed.
     let opts = Options {
         rtol: tol,
@@ -33,7 +33,8 @@ fn main() {
     let mut drift: f64 = 0.0;
     let stats = dop853_fixed(rhs, 0.0, &x0, 10.0, &opts, |_, x| {
         let x: [f64; 4] = [x[0], x[1], x[2], x[3]];
-        drift = drift.max((SphereMuscle::energy(&x, &c) - e0).abs() / e0.abs());
+        let e = SphereMuscle::energy(&x, &c).expect("the energy stays finite");
+        drift = drift.max((e - e0).abs() / e0.abs());
     })
     .expect("the seed integrates");
     // The integrator alone: replay the derivatives the real run computed,
