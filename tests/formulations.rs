@@ -279,6 +279,20 @@ fn sliders_on_rods_and_a_cart_pendulum_agree() {
             gravity(-9.81 * N.z);
             linear_spring(20, s, 0.5);
         }",
+        // Angles that are functions of the coordinates, not the coordinates.
+        "fn geared() {
+            let a = coordinate(0.3, 0.7);
+            let b = coordinate(-0.4, 0.2);
+            let N = ReferenceFrame::inertial();
+            let O = Point::fixed();
+            let A = N.orient_axis(N.z, 2 * a + 0.3);
+            let B = A.orient_axis(A.x, sin(b) + b);
+            let P = O.locate(0.8 * A.x);
+            rigid_body(P, A, 1, inertia(A, 0.1, 0.2, 0.3));
+            let Q = P.locate(0.5 * B.y + 0.1 * A.z);
+            rigid_body(Q, B, 0.7, inertia(B, 0.05, 0.02, 0.04, 0.01, 0, 0));
+            gravity(-9.81 * N.y);
+        }",
         // A cart with a double pendulum, relative angles.
         "fn cart() {
             let x = coordinate(0.1, 0.5);
@@ -299,14 +313,9 @@ fn sliders_on_rods_and_a_cart_pendulum_agree() {
         }",
     ];
     for src in models {
-        let m = agree(src);
-        assert_eq!(
-            m.formulation,
-            Formulation::Recursive,
-            "{}: {}",
-            m.name,
-            m.formulation_reason
-        );
+        // `agree` derives each both ways (small models may keep either by
+        // auto, whichever is shorter).
+        agree(src);
     }
 }
 
