@@ -304,3 +304,18 @@ fn model_names_that_cannot_name_generated_code_are_refused() {
         assert!(h.contains(fragment), "{h}");
     }
 }
+
+#[test]
+fn formulation_takes_one_known_name_once() {
+    assert_error(
+        "    formulation(\"newton\");",
+        "6:17",
+        "unknown formulation `newton`; use \"recursive\", \"lagrange\" or \"auto\"",
+    );
+    assert_error("    formulation(3);", "6:17", "a string");
+    assert_error(
+        "    formulation(\"auto\");\n    formulation(\"lagrange\");",
+        "7:5",
+        "the formulation is already chosen",
+    );
+}
