@@ -168,3 +168,87 @@ fn rational_denominators_whose_lcm_leaves_i64_do_not_wrap() {
         f[0]
     );
 }
+
+/// Evaluates output 0 of `m` by the DAG and by the optimized program (the
+/// tape), at a state: (DAG value, tape value or None on an error code).
+fn output_both_ways(m: &sinew_codegen::Model, q: &[f64]) -> (f64, Option<f64>) {
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    use sinew_codegen::optimize::{Kind, Program};
+    let n = m.nq();
+    let qd = vec![0.0; n];
+    let e = m.evaluate(&[], q, &qd).unwrap();
+    let p = Program::build(m);
+    let tape = Tape::new(&p);
+    let mut regs = Registers::default();
+    let mut c = vec![0.0; p.nc];
+    tape.run(Kind::Prepare, &[], &[], &[], &[], &mut c, &mut regs)
+        .unwrap();
+    let mut y = vec![0.0; p.ny];
+    let r = tape.run(Kind::Outputs, q, &qd, &c, &[], &mut y, &mut regs);
+    (e.outputs[0], r.ok().map(|_| y[0]))
+}
+
+#[test]
+fn factoring_never_divides_by_what_the_model_did_not() {
+    // Regression: √s·q + √s·q² + q became q·(1 + s·(s^(−½) + q·s^(−½))),
+    // so the generated code failed at s = 0 where the model is 0.
+    let src = "fn fs() {
+        let q = coordinate(0.3, 0.0);
+        let s = coordinate(0.0, 0.0);
+        kinetic_energy(q.dt().powi(2) / 2 + s.dt().powi(2) / 2);
+        output(\"y\", sqrt(s) * q + sqrt(s) * q * q + q);
+    }";
+    let m = sinew_codegen::parse_model(src, "fs.rs").unwrap();
+    assert_eq!(output_both_ways(&m, &[0.5, 0.0]), (0.5, Some(0.5)));
+}
+
+#[test]
+fn random_sums_of_powers_evaluate_alike_before_and_after_optimizing() {
+    // Sums of c·q^a·s^b·(1+s)^d with half-integer and negative exponents,
+    // at points that include the zeros of q and s: the optimized code
+    // agrees with the DAG wherever the DAG is finite.
+    let exps = ["0.5", "1", "1.5", "2", "3"];
+    let mut seed = 0x1234_5678_9abc_def1u64;
+    let mut next = |n: usize| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % n as u64) as usize
+    };
+    for case in 0..150 {
+        let mut terms = Vec::new();
+        for _ in 0..2 + next(4) {
+            let mut t = format!("{}", 1 + next(5));
+            for base in ["q", "s", "(1 + s)"] {
+                if next(3) > 0 {
+                    t += &format!(" * {base}.powf({})", exps[next(exps.len())]);
+                }
+            }
+            if next(4) == 0 {
+                t += " / (2 + q)";
+            }
+            terms.push(t);
+        }
+        let src = format!(
+            "fn sums() {{
+                let q = coordinate(0.3, 0.0);
+                let s = coordinate(0.2, 0.0);
+                kinetic_energy(q.dt().powi(2) / 2 + s.dt().powi(2) / 2);
+                output(\"y\", {});
+            }}",
+            terms.join(" + ")
+        );
+        let m = sinew_codegen::parse_model(&src, "sums.rs").unwrap_or_else(|e| panic!("{e}"));
+        for point in [[0.0, 0.0], [0.7, 0.0], [0.0, 0.4], [1.3, 2.1]] {
+            let (dag, tape) = output_both_ways(&m, &point);
+            if !dag.is_finite() {
+                continue;
+            }
+            let got = tape.unwrap_or_else(|| panic!("case {case} at {point:?}: the optimized code failed where the model is {dag}\n{src}"));
+            assert!(
+                (got - dag).abs() <= 1e-12 * dag.abs().max(1.0),
+                "case {case} at {point:?}: {got} vs {dag}\n{src}"
+            );
+        }
+    }
+}

@@ -52,7 +52,7 @@ extern "C" {
 #define SPHERE_MUSCLE_NQ 2
 #define SPHERE_MUSCLE_NX 4
 #define SPHERE_MUSCLE_NP 10
-#define SPHERE_MUSCLE_NC 15
+#define SPHERE_MUSCLE_NC 17
 #define SPHERE_MUSCLE_NY 1
 
 #define SPHERE_MUSCLE_P_R 0

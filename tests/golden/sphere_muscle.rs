@@ -14,7 +14,7 @@ impl SphereMuscle {
     pub const NQ: usize = 2;
     pub const NX: usize = 4;
     pub const NP: usize = 10;
-    pub const NC: usize = 15;
+    pub const NC: usize = 17;
     pub const NY: usize = 1;
     pub const PARAMETERS: [&'static str; 10] = [
         "R",
@@ -52,8 +52,8 @@ impl SphereMuscle {
     pub const INITIAL_STATE: [f64; 4] = [1.2, 0.4, 0.5, -0.8];
     /// The parameter-only constants; compute once per parameter set.
     #[inline]
-    pub fn prepare(p: &[f64; 10]) -> [f64; 15] {
-        let mut c: [f64; 15] = [0.0; 15];
+    pub fn prepare(p: &[f64; 10]) -> [f64; 17] {
+        let mut c: [f64; 17] = [0.0; 17];
         let t0 = p[0] * p[0];
         let t1 = 1.0 / (p[0] * p[0]);
         let t2 = p[0]
@@ -75,12 +75,14 @@ impl SphereMuscle {
         c[11] = -(2.0 * p[0] * p[1]);
         c[12] = t1 / p[1];
         c[13] = p[2];
-        c[14] = t2;
+        c[14] = t0;
+        c[15] = p[1];
+        c[16] = t2;
         c
     }
     /// M(q), row-major.
     #[inline]
-    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 15]) -> Result<[f64; 4], ::sinew::Error> {
+    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 17]) -> Result<[f64; 4], ::sinew::Error> {
         let mut m: [f64; 4] = [0.0; 4];
         let t0 = Self::sincos([q[0]])[0].0;
         m[0] = c[0];
@@ -97,7 +99,7 @@ impl SphereMuscle {
     pub fn forcing(
         q: &[f64; 2],
         qd: &[f64; 2],
-        c: &[f64; 15],
+        c: &[f64; 17],
     ) -> Result<[f64; 2], ::sinew::Error> {
         let mut f: [f64; 2] = [0.0; 2];
         let [(t0, t1), (t2, t3)] = Self::sincos([q[0], q[1]]);
@@ -136,7 +138,7 @@ impl SphereMuscle {
     pub fn rhs(
         _t: f64,
         x: &[f64; 4],
-        c: &[f64; 15],
+        c: &[f64; 17],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut xdot: [f64; 4] = [0.0; 4];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
@@ -186,7 +188,7 @@ impl SphereMuscle {
     }
     /// T + V.
     #[inline]
-    pub fn energy(x: &[f64; 4], c: &[f64; 15]) -> Result<f64, ::sinew::Error> {
+    pub fn energy(x: &[f64; 4], c: &[f64; 17]) -> Result<f64, ::sinew::Error> {
         let mut energy: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
@@ -202,7 +204,7 @@ impl SphereMuscle {
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
         energy[0] = 0.5
             * (c[13] * (t13 * t13)
-                + c[1] * (c[9] * (x[2] * x[2]) + c[9] * (t0 * t0) * (x[3] * x[3])));
+                + c[14] * (c[15] * (x[2] * x[2]) + c[15] * (t0 * t0) * (x[3] * x[3])));
         if !energy.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
@@ -210,7 +212,7 @@ impl SphereMuscle {
     }
     /// The named outputs.
     #[inline]
-    pub fn outputs(x: &[f64; 4], c: &[f64; 15]) -> Result<[f64; 1], ::sinew::Error> {
+    pub fn outputs(x: &[f64; 4], c: &[f64; 17]) -> Result<[f64; 1], ::sinew::Error> {
         let mut y: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
@@ -222,7 +224,7 @@ impl SphereMuscle {
         let t10 = c[5] + t4;
         let t11 = c[6] + t5;
         let t12 = c[7] + t6;
-        y[0] = c[14] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
+        y[0] = c[16] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
         if !y.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
@@ -256,12 +258,12 @@ impl SphereMuscle {
         Ok(())
     }
 }
-impl ::sinew::StaticSystem<2, 4, 10, 15, 1> for SphereMuscle {}
+impl ::sinew::StaticSystem<2, 4, 10, 17, 1> for SphereMuscle {}
 impl ::sinew::System for SphereMuscle {
     const NAME: &'static str = "sphere_muscle";
     const NQ: usize = 2;
     const NP: usize = 10;
-    const NC: usize = 15;
+    const NC: usize = 17;
     const NY: usize = 1;
     const COORDINATES: &'static [&'static str] = &Self::COORDINATES;
     const PARAMETERS: &'static [&'static str] = &Self::PARAMETERS;
@@ -275,7 +277,7 @@ impl ::sinew::System for SphereMuscle {
     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), ::sinew::Error> {
         let p: &[f64; 10] = p.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         Self::check_parameters(p)?;
-        let out: &mut [f64; 15] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        let out: &mut [f64; 17] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         *out = Self::prepare(p);
         Ok(())
     }

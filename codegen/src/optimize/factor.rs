@@ -183,16 +183,37 @@ fn partial(a: &mut Arena, terms: Vec<ExprId>, depth: u32) -> ExprId {
         .max_by(|x, y| x.1.cmp(y.1).then(y.0.cmp(x.0)))
         .map(|(b, _)| *b);
     let Some(b) = best else { return a.add(&terms) };
-    let inv = a.recip(b);
     let (with, without): (Vec<ExprId>, Vec<ExprId>) = terms.into_iter().partition(|&t| {
         split(a, t)
             .1
             .iter()
             .any(|(x, e)| *x == b && !a.as_num(*e).is_some_and(|n| n.is_negative()))
     });
+    // Take out b to the smallest power the terms hold, never more: taking
+    // `s` out of √s·x + √s·y would leave s^(−½) inside, a division by zero
+    // at s = 0 that the model never had.
+    let mut least: Option<Num> = None;
+    for &t in &with {
+        for (x, e) in split(a, t).1 {
+            if x == b
+                && let Some(n) = a.as_num(e)
+                && least.is_none_or(|m| n.to_f64() < m.to_f64())
+            {
+                least = Some(n);
+            }
+        }
+    }
+    let power = match least {
+        Some(n) => {
+            let e = a.num(n);
+            a.pow(b, e)
+        }
+        None => b,
+    };
+    let inv = a.recip(power);
     let reduced: Vec<ExprId> = with.iter().map(|&t| a.mul2(t, inv)).collect();
     let inner = partial(a, reduced, depth + 1);
-    let grouped = a.mul2(b, inner);
+    let grouped = a.mul2(power, inner);
     let rest = partial(a, without, depth + 1);
     a.add2(grouped, rest)
 }
