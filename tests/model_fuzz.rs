@@ -1,10 +1,14 @@
-//! Mutated model sources never panic the parser or the interpreter: they
-//! derive a model or return a diagnostic.
+//! Mutated model sources never panic any stage: they derive a model or
+//! return a diagnostic, and a model that derives goes on through printing,
+//! optimizing and rendering Rust, C and the manifest (a sample of the C is
+//! compiled with gcc).
 
 use proptest::prelude::*;
 
 const SEED: &str = include_str!("../examples/models/sphere_muscle.rs");
 const PENDULUM: &str = include_str!("../examples/models/double_pendulum.rs");
+const SINK: &str = include_str!("../examples/models/kitchen_sink.rs");
+const TREE: &str = include_str!("../tests/reference/trees/branched_tree.rs");
 
 const TOKENS: &[&str] = &[
     "(",
@@ -52,7 +56,68 @@ const TOKENS: &[&str] = &[
     "'a",
     "0x1",
     "1u8",
+    "9223372036854775807",
+    "(-9223372036854775807 - 1)",
+    "1e-320",
+    "r#match",
+    "fn r#int() {",
+    "formulation(\"recursive\"); ",
+    "formulation(\"lagrange\"); ",
+    ".powf(0.5)",
+    "piecewise(q - 1 > 0, ln(q), sqrt(q))",
+    "/ 1099511627775",
 ];
+
+/// Runs a source through every stage that follows a successful parse.
+fn downstream(src: &str) {
+    static CASES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let Ok(m) = sinew_codegen::lang::parse_model(src, "fuzz.rs") else {
+        return;
+    };
+    let mut roots = vec![m.kinetic_energy, m.potential_energy];
+    roots.extend(&m.mass_matrix);
+    roots.extend(&m.forcing);
+    let _ = m
+        .arena
+        .print_shared(&roots, sinew_codegen::expr::Notation::Sympy);
+    let _ = m
+        .arena
+        .print_shared(&roots, sinew_codegen::expr::Notation::Latex);
+    let p = sinew_codegen::optimize::Program::build(&m);
+    let files = sinew_codegen::builder::render(&p, true, true, true);
+    // Every 20th derived model's C through the strict compiler.
+    if CASES.fetch_add(1, std::sync::atomic::Ordering::Relaxed) % 20 == 0 {
+        let dir = std::env::temp_dir().join(format!("sinew-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (ext, text) in &files {
+            std::fs::write(dir.join(format!("{}.{ext}", p.model_name)), text).unwrap();
+        }
+        let out = std::process::Command::new("gcc")
+            .args([
+                "-std=c99",
+                "-Wall",
+                "-Wextra",
+                "-Wpedantic",
+                "-Werror",
+                "-fsyntax-only",
+            ])
+            .arg(dir.join(format!("{}.c", p.model_name)))
+            .output()
+            .expect("gcc runs");
+        assert!(
+            out.status.success(),
+            "generated C does not compile:\n{}\n{src}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+fn fuzz_cases() -> u32 {
+    std::env::var("SINEW_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300)
+}
 
 fn mutate(src: &str, ops: &[(u8, usize, usize)]) -> String {
     let mut s: Vec<char> = src.chars().collect();
@@ -82,19 +147,30 @@ fn mutate(src: &str, ops: &[(u8, usize, usize)]) -> String {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
+    // 300 cases each in CI; `SINEW_FUZZ_CASES=5000 cargo test --release
+    // --test model_fuzz` for a longer run.
+    #![proptest_config(ProptestConfig { cases: fuzz_cases(), .. ProptestConfig::default() })]
 
     #[test]
     fn mutated_seed_never_panics(ops in prop::collection::vec((any::<u8>(), any::<usize>(), any::<usize>()), 1..6)) {
         let src = mutate(SEED, &ops);
         // The library's own entry point, on this thread, so a panic fails the test.
-        let _ = sinew_codegen::lang::parse_model(&src, "fuzz.rs");
+        downstream(&src);
     }
 
     #[test]
     fn mutated_pendulum_never_panics(ops in prop::collection::vec((any::<u8>(), any::<usize>(), any::<usize>()), 1..6)) {
-        let src = mutate(PENDULUM, &ops);
-        let _ = sinew_codegen::lang::parse_model(&src, "fuzz.rs");
+        downstream(&mutate(PENDULUM, &ops));
+    }
+
+    #[test]
+    fn mutated_kitchen_sink_never_panics(ops in prop::collection::vec((any::<u8>(), any::<usize>(), any::<usize>()), 1..6)) {
+        downstream(&mutate(SINK, &ops));
+    }
+
+    #[test]
+    fn mutated_tree_never_panics(ops in prop::collection::vec((any::<u8>(), any::<usize>(), any::<usize>()), 1..4)) {
+        downstream(&mutate(TREE, &ops));
     }
 
     #[test]
