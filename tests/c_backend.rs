@@ -327,3 +327,72 @@ int main(void) {
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// The rhs and energy the tape computes at the model's initial state.
+fn tape_values(program: &Program) -> Vec<f64> {
+    use sinew_codegen::optimize::Kind;
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    let tape = Tape::new(program);
+    let mut regs = Registers::default();
+    let p: Vec<f64> = program.parameters.iter().map(|p| p.1).collect();
+    let mut c = vec![0.0; program.nc];
+    tape.run(Kind::Prepare, &[], &[], &[], &p, &mut c, &mut regs)
+        .unwrap();
+    let q: Vec<f64> = program.coordinates.iter().map(|c| c.1).collect();
+    let qd: Vec<f64> = program.coordinates.iter().map(|c| c.2).collect();
+    let mut xd = vec![0.0; 2 * program.nq];
+    tape.run(Kind::Rhs, &q, &qd, &c, &[], &mut xd, &mut regs)
+        .unwrap();
+    let mut e = [0.0];
+    tape.run(Kind::Energy, &q, &qd, &c, &[], &mut e, &mut regs)
+        .unwrap();
+    xd.push(e[0]);
+    xd
+}
+
+#[test]
+fn the_c_equals_the_tape_bit_for_bit_without_contraction_and_to_1e_12_with_it() {
+    // The README's claim, exactly: with FP contraction off (gcc's default
+    // in ISO C mode, what `--backend c` passes) the C rounds as the tape
+    // does; with fused multiply-adds (-march=native -ffp-contract=fast, as
+    // clang and gcc's GNU modes contract) it agrees to 1e-12.
+    for name in [
+        "sphere_muscle",
+        "double_pendulum",
+        "rigid_body_3d",
+        "kitchen_sink",
+    ] {
+        let dir = std::env::temp_dir().join(format!("sinew-c-fma-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let src = std::fs::read_to_string(support::model_path(name)).unwrap();
+        let program = write_model(name, &src, &dir);
+        let want = tape_values(&program);
+        let model = &program.model_name;
+        let off = build_and_run(
+            "gcc",
+            &["-std=c99", "-ffp-contract=off", "-O3"],
+            &dir,
+            model,
+            "off",
+        );
+        assert_eq!(
+            off.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            want.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            "{name}: without contraction"
+        );
+        let fused = build_and_run(
+            "gcc",
+            &["-std=gnu99", "-O3", "-march=native", "-ffp-contract=fast"],
+            &dir,
+            model,
+            "fused",
+        );
+        for (a, b) in fused.iter().zip(&want) {
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                "{name}: {a} vs {b} with FMA"
+            );
+        }
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

@@ -176,6 +176,12 @@ fn compile(source: &Path, out: &Path) -> Result<(), String> {
         .try_get_compiler()
         .map_err(|e| format!("--backend c needs a C compiler: {e}"))?;
     let mut cmd = tool.to_command();
+    // No fused multiply-adds: the tape rounds every product, so the C must
+    // too for the two backends to agree bit for bit (clang contracts by
+    // default, gcc in its GNU modes).
+    if !tool.is_like_msvc() {
+        cmd.arg("-ffp-contract=off");
+    }
     cmd.args(["-shared", "-fPIC", "-o"])
         .arg(out)
         .arg(source)
