@@ -347,3 +347,59 @@ fn the_c_backend_without_a_compiler_is_one_line() {
         )
     );
 }
+
+#[test]
+fn eval_prints_the_numbers_of_the_sympy_fixtures() {
+    // What eval prints, not only its shape: M, f, q̈, T, V and the outputs at
+    // fixture points, against SymPy to 1e-11·max(1, |ref|).
+    for name in ["sphere_muscle", "double_pendulum", "rigid_body_3d"] {
+        let path = support::root().join(format!("tests/reference/{name}.json"));
+        let fx: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let points: Vec<&serde_json::Value> =
+            fx["points"].as_array().unwrap().iter().take(20).collect();
+        let input: String = points
+            .iter()
+            .map(|p| {
+                let line = serde_json::json!({"q": p["q"], "qd": p["qd"], "params": p["params"]});
+                format!("{line}\n")
+            })
+            .collect();
+        let model = format!("examples/models/{name}.rs");
+        let (code, out, err) = sinew(&["eval", &model], &input);
+        assert_eq!(code, 0, "{name}: {err}");
+        let answers: Vec<serde_json::Value> = out
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(answers.len(), points.len(), "{name}: one answer per line");
+        let flat = flat_f64;
+        for (k, (a, p)) in answers.iter().zip(&points).enumerate() {
+            for key in ["M", "f", "qdd", "T", "V"] {
+                let (got, want) = (flat(&a[key]), flat(&p[key]));
+                assert_eq!(got.len(), want.len(), "{name} point {k}: {key} length");
+                for (g, w) in got.iter().zip(&want) {
+                    assert!(
+                        (g - w).abs() <= 1e-11 * w.abs().max(1.0),
+                        "{name} point {k}: {key} {g} vs SymPy {w}"
+                    );
+                }
+            }
+            for (o, w) in p["outputs"].as_object().unwrap() {
+                let g = a["outputs"][o].as_f64().unwrap();
+                let w = w.as_f64().unwrap();
+                assert!(
+                    (g - w).abs() <= 1e-11 * w.abs().max(1.0),
+                    "{name} point {k}: {o}"
+                );
+            }
+        }
+    }
+}
+
+fn flat_f64(v: &serde_json::Value) -> Vec<f64> {
+    match v {
+        serde_json::Value::Array(xs) => xs.iter().flat_map(flat_f64).collect(),
+        x => vec![x.as_f64().unwrap()],
+    }
+}
