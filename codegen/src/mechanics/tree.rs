@@ -55,8 +55,6 @@ pub struct TreeEquations {
     pub bias: Vec<ExprId>,
     pub kinetic_energy: ExprId,
     pub gravity_potential: ExprId,
-    /// For each coordinate, its parent in the joint tree.
-    pub parents: Vec<Option<usize>>,
 }
 
 /// Why a model is not a kinematic tree the recursive derivation can take.
@@ -718,7 +716,6 @@ impl Mechanics {
             bias,
             kinetic_energy: t,
             gravity_potential: v,
-            parents,
         })
     }
 }
