@@ -58,6 +58,7 @@ fn check_against(model: &sinew_codegen::Model, fx: &serde_json::Value, name: &st
             .map(|x| x.as_f64().unwrap())
             .collect()
     };
+    let mut worst: f64 = 0.0;
     let points = fx["points"].as_array().unwrap();
     assert!(points.len() >= 200);
     for (k, p) in points.iter().enumerate() {
@@ -101,8 +102,12 @@ fn check_against(model: &sinew_codegen::Model, fx: &serde_json::Value, name: &st
                 close(got, want, TOL),
                 "{name} point {k}: {what} = {got}, SymPy {want}"
             );
+            worst = worst.max((got - want).abs() / want.abs().max(1.0));
         }
     }
+    // The README's "measured worst case" is this line
+    // (`cargo test -p sinew-codegen --test reference_sympy -- --nocapture`).
+    eprintln!("{name}: worst |sinew - SymPy| / max(1, |SymPy|) = {worst:.1e}");
 }
 
 #[test]
