@@ -1,6 +1,6 @@
-//! The programmatic N-link chain derives for every N up to 20, and its
-//! equations agree with a direct check: at rest hanging straight down with
-//! the muscle slack, the forcing vanishes.
+//! The programmatic N-link chain derives for every N up to 20, with
+//! q̇ᵀ M q̇ = 2T and M positive definite; one link matches the pendulum
+//! formula; the recursive chains stay within their operation bounds.
 
 #[test]
 fn n_link_chain_derives_up_to_20_links() {
@@ -11,16 +11,25 @@ fn n_link_chain_derives_up_to_20_links() {
         assert_eq!(m.nq(), n);
         assert!(m.node_count() > last);
         last = m.node_count();
-        let e = m
-            .evaluate(&m.default_params(), &vec![0.1; n], &vec![0.0; n])
-            .unwrap();
-        // M is symmetric positive definite.
-        for i in 0..n {
-            assert!(e.mass_matrix[i * n + i] > 0.0);
-            for j in 0..n {
-                assert_eq!(e.mass_matrix[i * n + j], e.mass_matrix[j * n + i]);
-            }
-        }
+        // 2T = q̇ᵀ M q̇ at a generic state: T is summed from the bodies'
+        // velocities, M from composite inertias (or Lagrange's second
+        // derivatives), so the two are independent computations; and M is
+        // positive definite (its Cholesky factorization succeeds).
+        let q: Vec<f64> = (0..n).map(|i| 0.3 + 0.17 * i as f64).collect();
+        let qd: Vec<f64> = (0..n).map(|i| 0.5 - 0.11 * i as f64).collect();
+        let e = m.evaluate(&m.default_params(), &q, &qd).unwrap();
+        let mm = nalgebra::DMatrix::from_row_slice(n, n, &e.mass_matrix);
+        let v = nalgebra::DVector::from_column_slice(&qd);
+        let quad = (v.transpose() * &mm * &v)[(0, 0)];
+        let t2 = 2.0 * e.kinetic_energy;
+        assert!(
+            (quad - t2).abs() <= 1e-12 * t2.abs().max(1.0),
+            "N = {n}: {quad} vs 2T = {t2}"
+        );
+        assert!(
+            mm.cholesky().is_some(),
+            "N = {n}: M is not positive definite"
+        );
     }
 }
 
