@@ -254,6 +254,13 @@ fn simulate_reports_bad_input_in_one_line() {
             vec!["--t-end", "1e9", "--method", "rk4", "--dt-out", "1e-9"],
             "samples",
         ),
+        // A fixed 1,000,000 steps stopped long runs with no way round.
+        (vec!["--max-steps", "0"], "--max-steps must be at least 1"),
+        (vec!["--max-steps", "20"], "too many steps (20)"),
+        (
+            vec!["--method", "rk4", "--max-steps", "100"],
+            "more than --max-steps 100",
+        ),
     ] {
         let mut all = vec!["simulate", "examples/models/sphere_muscle.rs", "--out", d];
         all.extend(args.iter().copied());

@@ -35,6 +35,9 @@ pub struct Args {
     /// dop853 or dopri5 (adaptive), or rk4 (fixed step).
     #[arg(long, default_value = "dop853")]
     pub method: String,
+    /// The most integrator steps (accepted and rejected) before giving up.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub max_steps: usize,
     /// Output directory (default ./sinew-out/<model>/).
     #[arg(long)]
     pub out: Option<String>,
@@ -97,6 +100,9 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     if !(a.dt_out > 0.0 && a.dt_out <= a.t_end) {
         return Err(format!("--dt-out must be in (0, t-end], got {}", a.dt_out));
     }
+    if a.max_steps == 0 {
+        return Err("--max-steps must be at least 1".into());
+    }
     let samples = integrate::Trajectory::points(a.dt_out, a.t_end);
     if samples > MAX_SAMPLES {
         return Err(format!(
@@ -149,6 +155,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             let opts = Options {
                 rtol: a.rtol,
                 atol: a.atol,
+                max_steps: a.max_steps,
                 ..Options::default()
             };
             let sample = |step: &integrate::DenseStep, _: &[f64]| {
@@ -164,6 +171,13 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         "rk4" => {
             let m = (a.dt_out / 1e-3).round().max(1.0);
             let h = a.dt_out / m;
+            let steps = a.t_end / h;
+            if steps > a.max_steps as f64 {
+                return Err(format!(
+                    "--method rk4 takes {steps:.3e} steps of {h:e} s to --t-end {}, more than --max-steps {}",
+                    a.t_end, a.max_steps
+                ));
+            }
             integrate::rk4(rhs, 0.0, &x0, a.t_end, h, |t, x| {
                 progress.update(t);
                 traj.record(t, x);
