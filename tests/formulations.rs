@@ -104,13 +104,12 @@ fn models_with_their_own_kinetic_energy_take_lagrange() {
     }
 }
 
-#[test]
-fn relative_planar_chains_agree() {
-    for n in 1..=6 {
-        let m = agree(&sinew_codegen::samples::n_link_chain(n));
+/// Both paths agree on each chain; from four links on, auto takes the
+/// recursion without comparing (smaller trees are derived both ways).
+fn chains_agree(make: impl Fn(usize) -> String, sizes: &[usize]) {
+    for &n in sizes {
+        let m = agree(&make(n));
         if n >= 4 {
-            // Small trees are derived both ways; from four links on the
-            // recursion is shorter without a comparison.
             assert_eq!(
                 m.formulation,
                 Formulation::Recursive,
@@ -121,9 +120,14 @@ fn relative_planar_chains_agree() {
     }
 }
 
+#[test]
+fn relative_planar_chains_agree() {
+    chains_agree(sinew_codegen::samples::n_link_chain, &[1, 2, 3, 4, 5, 6]);
+}
+
 /// A 3-D chain with joint axes x, y, z in turn, full inertia tensors and
 /// mass centres off the link axis, a force at the tip and a spring.
-fn spatial_chain(n: usize) -> String {
+fn loaded_spatial_chain(n: usize) -> String {
     let mut s = String::from("fn spatial_chain() {\n");
     for i in 1..=n {
         s += &format!(
@@ -163,17 +167,7 @@ fn spatial_chain(n: usize) -> String {
 
 #[test]
 fn spatial_chains_agree() {
-    for n in [1, 2, 3, 5] {
-        let m = agree(&spatial_chain(n));
-        if n >= 4 {
-            assert_eq!(
-                m.formulation,
-                Formulation::Recursive,
-                "{}",
-                m.formulation_reason
-            );
-        }
-    }
+    chains_agree(loaded_spatial_chain, &[1, 2, 3, 5]);
 }
 
 #[test]

@@ -897,9 +897,12 @@ impl Interp<'_> {
                 );
                 if let Some(before) = before {
                     let tree_mech = std::mem::replace(&mut self.mech, before);
-                    match self.lagrange(n_frame, &q) {
-                        Ok((t, v, eqs)) if equation_cost(&self.mech.arena, &eqs) < tree_cost => {
-                            let cost = equation_cost(&self.mech.arena, &eqs);
+                    let lagrange = self
+                        .lagrange(n_frame, &q)
+                        .ok()
+                        .map(|l| (equation_cost(&self.mech.arena, &l.2), l));
+                    match lagrange {
+                        Some((cost, (t, v, eqs))) if cost < tree_cost => {
                             let why = format!(
                                 "a kinematic tree, but Lagrange's equations are shorter here ({cost} nodes against {tree_cost})"
                             );

@@ -163,7 +163,7 @@ impl Kinematics<'_> {
 
     /// Rotations, angular velocities and accelerations of every frame, in
     /// creation order (a parent is always older than its children).
-    fn frames(&mut self) -> TreeResult<()> {
+    fn frames(&mut self) {
         let nf = self.m.frames.len();
         for f in 0..nf {
             let fr = self.m.frames[f].clone();
@@ -194,7 +194,6 @@ impl Kinematics<'_> {
             self.omega.push(w);
             self.alpha.push(a);
         }
-        Ok(())
     }
 
     /// The offset's position, velocity and acceleration (q̈ = 0) contributions.
@@ -412,7 +411,7 @@ impl Mechanics {
             acc: HashMap::new(),
             no_accel,
         };
-        k.frames()?;
+        k.frames();
 
         // Which bodies each place moves, and each body's path.
         let nb = bodies.len();
