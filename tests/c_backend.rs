@@ -396,3 +396,36 @@ fn the_c_equals_the_tape_bit_for_bit_without_contraction_and_to_1e_12_with_it() 
         let _ = std::fs::remove_dir_all(dir);
     }
 }
+
+#[test]
+fn a_kernel_function_no_statement_calls_is_not_emitted() {
+    // Regression: clang -Wall -Werror rejected files whose angles all go
+    // through the two-lane kernel (an unused static one-lane function),
+    // and the tests never noticed without clang installed.
+    let src =
+        std::fs::read_to_string(support::root().join("tests/reference/trees/branched_tree.rs"))
+            .unwrap();
+    let model = sinew_codegen::parse_model(&src, "branched_tree.rs").unwrap();
+    let program = Program::build(&model);
+    let files = render(&program, false, true, false);
+    let c = &files.iter().find(|(ext, _)| *ext == "c").unwrap().1;
+    assert!(
+        c.contains("branched_tree_sincos2("),
+        "the pairs use the two-lane kernel"
+    );
+    assert!(
+        !c.contains("branched_tree_sincos("),
+        "an unused one-lane kernel is emitted"
+    );
+    // And where a lone angle needs it, it is there.
+    let src = std::fs::read_to_string(support::model_path("cylinder_muscle")).unwrap();
+    let program = Program::build(&sinew_codegen::parse_model(&src, "c.rs").unwrap());
+    let files = render(&program, false, true, false);
+    let c = &files.iter().find(|(ext, _)| *ext == "c").unwrap().1;
+    assert!(c.contains("cylinder_muscle_sincos("));
+    check(
+        "branched_tree",
+        &std::fs::read_to_string(support::root().join("tests/reference/trees/branched_tree.rs"))
+            .unwrap(),
+    );
+}

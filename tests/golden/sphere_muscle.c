@@ -59,8 +59,10 @@ static inline void sphere_muscle_sincos(double x, double *s, double *c) {
 /* Two angles at once: the same arithmetic per lane as the function above. */
 static inline void sphere_muscle_sincos2(double x0, double x1, double *s0, double *c0, double *s1, double *c1) {
 #if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
-    sphere_muscle_sincos(x0, s0, c0);
-    sphere_muscle_sincos(x1, s1, c1);
+    *s0 = sin(x0);
+    *c0 = cos(x0);
+    *s1 = sin(x1);
+    *c1 = cos(x1);
 #else
     const double REDUCE_LIMIT = 823549.0;
     const double TINY = 1.4901161193847656e-8;

@@ -216,6 +216,11 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
     w.line(" * of glibc for 2^-26 <= |x| <= 823549; libm outside that range, for NaN and");
     w.line(" * infinities, and where doubles are evaluated in a wider format");
     w.line(" * (FLT_EVAL_METHOD != 0), which the rounding step cannot tolerate. */");
+    if !super::uses_single_sin_cos(p) {
+        // Every angle goes through the two-lane form below.
+        sincos2_kernel(w, p, constants);
+        return;
+    }
     w.open(format!(
         "static inline void {name}_sincos(double x, double *s, double *c)"
     ));
@@ -297,8 +302,12 @@ fn sincos2_kernel(w: &mut SourceWriter, p: &Program, constants: &[(String, Vec<f
         "static inline void {name}_sincos2(double x0, double x1, double *s0, double *c0, double *s1, double *c1)"
     ));
     w.directive("#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0");
-    w.line(format!("{name}_sincos(x0, s0, c0);"));
-    w.line(format!("{name}_sincos(x1, s1, c1);"));
+    // libm, as the one-lane kernel does there; calling it would leave that
+    // function unused (a clang warning) in files that need only pairs.
+    w.line("*s0 = sin(x0);");
+    w.line("*c0 = cos(x0);");
+    w.line("*s1 = sin(x1);");
+    w.line("*c1 = cos(x1);");
     w.directive("#else");
     kernel_constants(w, constants);
     w.line("const double x[2] = {x0, x1};");

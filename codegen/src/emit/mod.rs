@@ -57,6 +57,18 @@ pub(crate) fn printed<'a>(p: &Program, stmts: &'a [Stmt]) -> Vec<Printed<'a>> {
 }
 
 /// Whether any function prints a two-lane sin/cos call.
+/// Whether the C calls the one-lane kernel: a lone sin/cos pair, or a
+/// single `sin` or `cos`.
+pub(crate) fn uses_single_sin_cos(p: &Program) -> bool {
+    p.calls(crate::expr::Func::Sin)
+        || p.calls(crate::expr::Func::Cos)
+        || p.functions.iter().any(|f| {
+            printed(p, &f.stmts)
+                .iter()
+                .any(|s| matches!(s, Printed::One(Stmt::SinCos { .. })))
+        })
+}
+
 pub(crate) fn uses_sin_cos_pairs(p: &Program) -> bool {
     p.functions.iter().any(|f| {
         printed(p, &f.stmts)
