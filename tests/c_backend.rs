@@ -116,6 +116,8 @@ fn example_models_compile_as_strict_c99_and_cpp17() {
         "double_pendulum",
         "cylinder_muscle",
         "rigid_body_3d",
+        "elbow_wrap",
+        "sphere_muscle_wrapped",
     ] {
         check(
             name,
@@ -428,4 +430,127 @@ fn a_kernel_function_no_statement_calls_is_not_emitted() {
         &std::fs::read_to_string(support::root().join("tests/reference/trees/branched_tree.rs"))
             .unwrap(),
     );
+}
+
+/// A harness that sweeps the coordinates over a quasi-random set of states
+/// (and q = 0 exactly) with FP traps on: invalid operations, division by
+/// zero and overflow kill the process with SIGFPE.
+fn trap_harness(p: &Program, samples: usize) -> String {
+    let n = &p.model_name;
+    let up = n.to_ascii_uppercase();
+    let defaults: String = p
+        .parameters
+        .iter()
+        .map(|(_, d)| format!("{d:?}, "))
+        .collect();
+    format!(
+        r#"#define _GNU_SOURCE
+#include <fenv.h>
+#include <math.h>
+#include <stdio.h>
+#include "{n}.h"
+int main(void) {{
+    const double p[{up}_NP + 1] = {{{defaults}0.0}};
+    double x[{up}_NX], c[{up}_NC + 1], xd[{up}_NX], y[{up}_NY + 1];
+    long k, ok = 0;
+    int i;
+    {n}_prepare(p, c);
+    feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+    for (k = 0; k <= {samples}; ++k) {{
+        for (i = 0; i < {up}_NQ; ++i) {{
+            double u = k == 0 ? 0.5 : fmod(k * (0.6180339887498949 + 0.41421356 * i), 1.0);
+            x[i] = -3.141592653589793 + 6.283185307179586 * u;
+            x[{up}_NQ + i] = 0.3 - 0.2 * i;
+        }}
+        if ({n}_rhs(0.0, x, c, xd) == 0 && {n}_outputs(x, c, y) == 0) ++ok;
+    }}
+    printf("%ld\n", ok);
+    return 0;
+}}
+"#
+    )
+}
+
+#[test]
+fn wrapping_models_raise_no_fp_exception_with_traps_enabled() {
+    // Both sides of every contact switch are computed (straight-line code);
+    // the untaken side's arguments are guarded, so no operation is invalid.
+    let tie = "fn tie() {
+        let q = coordinate(0.0, 1.0);
+        let N = ReferenceFrame::inertial();
+        let O = Point::fixed();
+        let B = N.orient_axis(N.z, q);
+        rigid_body(O, B, 1.0, inertia(B, 1.0, 1.0, 1.0));
+        let A = O.locate(-0.15 * N.x + 0.02 * N.z);
+        let P = O.locate(0.15 * B.x - 0.02 * B.z);
+        let Q = O.locate(0.1 * B.x);
+        let s = WrappingSphere::new(0.04, O);
+        let c = WrappingCylinder::new(0.03, O.locate(0.1 * N.x), N.z);
+        let through = s.wrap(A, P);
+        let inside = c.wrap(A, Q);
+        let sided = c.side(N.y).wrap(A, P);
+        path_force(through, 10.0);
+        path_force(inside, 10.0);
+        let (T1, T2) = sided.tangent_points();
+        output(\"t\", T1.pos_from(T2).magnitude() + sided.arc_length() + through.lengthening_speed() + inside.moment_arm(q));
+    }";
+    let mut cases: Vec<(String, String)> = ["elbow_wrap", "sphere_muscle_wrapped"]
+        .iter()
+        .map(|n| {
+            (
+                n.to_string(),
+                std::fs::read_to_string(support::model_path(n)).unwrap(),
+            )
+        })
+        .collect();
+    cases.push(("tie".into(), tie.into()));
+    for (name, src) in cases {
+        let dir = std::env::temp_dir().join(format!("sinew-c-traps-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let program = write_model(&name, &src, &dir);
+        let samples = 20_000;
+        std::fs::write(dir.join("main.c"), trap_harness(&program, samples)).unwrap();
+        let ok = build_and_run("gcc", &["-std=c99"], &dir, &program.model_name, "traps");
+        assert!(
+            ok[0] > 0.9 * samples as f64,
+            "{name}: {} of {samples} states evaluated",
+            ok[0]
+        );
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+#[test]
+fn the_trap_harness_catches_an_unguarded_branch() {
+    // Proof that the harness above can fail: a square root shared by two
+    // `piecewise` branches is a temporary computed before either test, so
+    // at q < 0 it traps (a branch used once is inlined into C's lazy `?:`).
+    let src = "fn unguarded() {
+        let q = coordinate(0.5, 0.0);
+        kinetic_energy(q.dt().powi(2));
+        let s = sqrt(q);
+        output(\"y\", piecewise(q > 0, s, 0));
+        output(\"z\", piecewise(q > 0, 2 * s + 1, 1));
+    }";
+    let dir = std::env::temp_dir().join(format!("sinew-c-traps-self-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let program = write_model("unguarded", src, &dir);
+    std::fs::write(dir.join("main.c"), trap_harness(&program, 100)).unwrap();
+    let exe = dir.join("traps");
+    let o = Command::new("gcc")
+        .args(["-std=c99", "-O2", "-I"])
+        .arg(&dir)
+        .arg(dir.join("unguarded.c"))
+        .arg(dir.join("main.c"))
+        .args(["-lm", "-o"])
+        .arg(&exe)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = Command::new(&exe).output().unwrap();
+    assert!(
+        !run.status.success(),
+        "the unguarded sqrt(q < 0) did not trap"
+    );
+    let _ = std::fs::remove_dir_all(dir);
 }

@@ -410,3 +410,105 @@ fn flat_f64(v: &serde_json::Value) -> Vec<f64> {
         x => vec![x.as_f64().unwrap()],
     }
 }
+
+#[test]
+fn sweep_writes_outputs_over_a_coordinate_and_their_plots() {
+    let dir = temp_dir("sweep");
+    let model = support::model_path("elbow_wrap");
+    let (code, out, err) = sinew(
+        &[
+            "sweep",
+            model.to_str().unwrap(),
+            "--coordinate",
+            "elbow",
+            "--from",
+            "-0.2",
+            "--to",
+            "2.5",
+            "--steps",
+            "100",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("elbow from -0.2 to 2.5 in 100 steps"), "{out}");
+    let text = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "elbow");
+    assert!(header.contains(&"flexor_arm_elbow"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 101);
+    assert_eq!((rows[0][0], rows[100][0]), (-0.2, 2.5));
+    // The numbers are the model's: the evaluator at the same states.
+    let m = sinew_codegen::parse_model_file(&model).unwrap();
+    let p = m.default_params();
+    for row in rows.iter().step_by(10) {
+        let q = [m.coordinates[0].initial_value, row[0]];
+        let qd = [
+            m.coordinates[0].initial_speed,
+            m.coordinates[1].initial_speed,
+        ];
+        let y = m.evaluate(&p, &q, &qd).unwrap().outputs;
+        assert_eq!(&row[1..], &y[..]);
+    }
+    for o in &m.outputs {
+        for ext in ["svg", "png"] {
+            assert!(dir.join(format!("sweep_{}.{ext}", o.name)).exists());
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn sweep_reports_bad_input_in_one_line() {
+    let model = support::model_path("elbow_wrap");
+    let m = model.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["--coordinate", "elbw", "--from", "0", "--to", "1"],
+            "unknown coordinate `elbw`",
+        ),
+        (
+            vec!["--coordinate", "elbow", "--from", "1", "--to", "1"],
+            "--from and --to",
+        ),
+        (
+            vec![
+                "--coordinate",
+                "elbow",
+                "--from",
+                "0",
+                "--to",
+                "1",
+                "--steps",
+                "0",
+            ],
+            "--steps",
+        ),
+        (
+            vec![
+                "--coordinate",
+                "elbow",
+                "--from",
+                "0",
+                "--to",
+                "1",
+                "--set",
+                "zz=1",
+            ],
+            "--set",
+        ),
+    ] {
+        let mut all = vec!["sweep", m];
+        all.extend(args);
+        let (code, out, err) = sinew(&all, "");
+        assert_eq!(code, 1, "{all:?}: {out}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{err}");
+    }
+}

@@ -9,6 +9,7 @@ mod picture;
 mod plots;
 mod show;
 mod simulate;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -60,6 +61,14 @@ enum Command {
         #[command(flatten)]
         args: simulate::Args,
     },
+    /// Evaluate the outputs over a range of one coordinate and write
+    /// DIR/sweep.csv and a plot per output (moment arms against angle).
+    Sweep {
+        /// The model file.
+        model: String,
+        #[command(flatten)]
+        args: sweep::Args,
+    },
 }
 
 pub fn run() -> i32 {
@@ -81,6 +90,7 @@ pub fn run() -> i32 {
             trig,
         } => with_model(&model, |m| emit::run(m, &out, &lang, &trig)),
         Command::Simulate { model, args } => with_model(&model, |m| simulate::run(m, &args)),
+        Command::Sweep { model, args } => with_model(&model, |m| sweep::run(m, &args)),
     }
 }
 
@@ -93,4 +103,18 @@ fn with_model(path: &str, f: impl FnOnce(&sinew_codegen::Model) -> i32) -> i32 {
             2
         }
     }
+}
+
+/// Writes `bytes` to a temporary file beside `path` and renames it into
+/// place, so an interrupted run never leaves a truncated file behind.
+fn atomic_write(path: &std::path::Path, bytes: &[u8]) -> Result<(), String> {
+    let err = |e: std::io::Error| format!("{}: {e}", path.display());
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(format!(".tmp{}", std::process::id()));
+    let tmp = std::path::PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        err(e)
+    })
 }

@@ -1,5 +1,6 @@
 //! Plots of a simulation, as SVG and PNG: the coordinates over time, the
-//! relative energy drift, and each output. Neither needs a font library:
+//! relative energy drift, and each output (or outputs over a coordinate,
+//! for `sweep`). Neither needs a font library:
 //! SVG keeps text as text, and the PNG's text is drawn from built-in glyphs
 //! ([`super::bitmap_text`]).
 
@@ -31,7 +32,7 @@ const SIZE: (u32, u32) = (900, 450);
 pub fn plot(
     stem: &Path,
     title: &str,
-    y_label: &str,
+    (x_label, y_label): (&str, &str),
     t: &[f64],
     curves: &[Curve<'_>],
 ) -> Result<[PathBuf; 2], String> {
@@ -40,7 +41,7 @@ pub fn plot(
         SVGBackend::new(&svg, SIZE).into_drawing_area(),
         &svg,
         title,
-        y_label,
+        (x_label, y_label),
         t,
         curves,
     )?;
@@ -50,7 +51,7 @@ pub fn plot(
         GlyphText(BitMapBackend::with_buffer(&mut pixels, SIZE)).into_drawing_area(),
         &png,
         title,
-        y_label,
+        (x_label, y_label),
         t,
         curves,
     )?;
@@ -77,7 +78,7 @@ fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     path: &Path,
     title: &str,
-    y_label: &str,
+    (x_label, y_label): (&str, &str),
     t: &[f64],
     curves: &[Curve<'_>],
 ) -> Result<(), String> {
@@ -118,12 +119,14 @@ fn draw<DB: DrawingBackend>(
         } else if scientific {
             format!("{v:.2e}")
         } else {
-            format!("{v:.3}")
+            // Enough decimals that neighbouring ticks differ.
+            let digits = (2.0 - span.max(1e-300).log10().floor()).clamp(1.0, 8.0) as usize;
+            format!("{v:.digits$}")
         }
     };
     chart
         .configure_mesh()
-        .x_desc("t [s]")
+        .x_desc(x_label)
         .y_desc(y_label)
         .y_label_formatter(&fmt)
         .draw()
@@ -165,7 +168,7 @@ pub fn all(
     files.extend(plot(
         &dir.join("coordinates"),
         "generalized coordinates",
-        "q",
+        ("t [s]", "q"),
         t,
         coordinates,
     )?);
@@ -177,7 +180,7 @@ pub fn all(
     files.extend(plot(
         &dir.join("energy_drift"),
         "relative energy drift (E − E₀)/|E₀|",
-        "drift",
+        ("t [s]", "drift"),
         t,
         &[Curve {
             name: "energy",
@@ -186,7 +189,13 @@ pub fn all(
     )?);
     for o in outputs {
         let stem = dir.join(format!("output_{}", o.name));
-        files.extend(plot(&stem, o.name, o.name, t, std::slice::from_ref(o))?);
+        files.extend(plot(
+            &stem,
+            o.name,
+            ("t [s]", o.name),
+            t,
+            std::slice::from_ref(o),
+        )?);
     }
     Ok(files)
 }

@@ -48,7 +48,7 @@ pub struct Args {
 }
 
 /// `name=value,name=value` into (index, value) pairs of `names`.
-fn assignments(
+pub(super) fn assignments(
     text: &Option<String>,
     names: &[String],
     what: &str,

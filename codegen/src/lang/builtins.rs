@@ -8,8 +8,9 @@ use proc_macro2::Span;
 use syn::spanned::Spanned;
 
 use super::interp::{Interp, R, path_str, snippet, suggest};
-use super::value::{CondKind, Value};
+use super::value::{CondKind, PathBuilder, Value};
 use crate::expr::{ExprId, Func, Symbol};
+use crate::mechanics::pathway::{Obstacle, Path};
 use crate::mechanics::{FrameId, PointId, RigidBody, Vector, wrapping::Geometry};
 use crate::model::{Formulation, Output};
 
@@ -50,6 +51,9 @@ const FUNCTIONS: &[&str] = &[
     "Point::new",
     "WrappingSphere::new",
     "WrappingCylinder::new",
+    "LinearPathway::new",
+    "Pathway::new",
+    "path_force",
 ];
 
 /// An evaluated argument with its span.
@@ -482,7 +486,10 @@ impl Interp<'_> {
                     center: c,
                 };
                 self.surfaces_made.push(g.clone());
-                Value::Geometry(Box::new(g))
+                Value::Geometry(Box::new(Obstacle {
+                    geometry: g,
+                    side: None,
+                }))
             }
             "WrappingCylinder::new" => {
                 self.arity(
@@ -496,21 +503,55 @@ impl Interp<'_> {
                 let c = self.point(&args[1])?;
                 let axis = self.vector(&args[2])?;
                 self.check_radius(r, args[0].span)?;
-                if !axis
-                    .components()
-                    .all(|x| self.mech.arena.is_parameter_only(x))
-                {
-                    return Err(self.err(
-                        args[2].span,
-                        "the cylinder's axis must be fixed (parameters only)".into(),
-                    ));
-                }
                 let g = self
                     .mech
                     .new_cylinder(r, c, &axis)
                     .map_err(|e| self.err(args[2].span, e.0))?;
                 self.surfaces_made.push(g.clone());
-                Value::Geometry(Box::new(g))
+                Value::Geometry(Box::new(Obstacle {
+                    geometry: g,
+                    side: None,
+                }))
+            }
+            "LinearPathway::new" => {
+                self.arity(name, args, &[2], "(origin point, insertion point)", span)?;
+                let (pa, pb) = (self.point(&args[0])?, self.point(&args[1])?);
+                let path = self
+                    .mech
+                    .straight_path(pa, pb)
+                    .map_err(|e| self.err(span, e.0))?;
+                self.paths_made.push(path.clone());
+                Value::Path(Box::new(path))
+            }
+            "Pathway::new" => {
+                self.arity(
+                    name,
+                    args,
+                    &[1],
+                    "the origin point; continue with `.via(P)`, `.around(obstacle)`, `.to(B)`",
+                    span,
+                )?;
+                let p = self.point(&args[0])?;
+                Value::PathBuilder(Box::new(PathBuilder {
+                    parts: Vec::new(),
+                    last: p,
+                    pending: None,
+                }))
+            }
+            "path_force" => {
+                self.arity(
+                    name,
+                    args,
+                    &[2],
+                    "(path, tension): a tension > 0 pulls the ends together",
+                    span,
+                )?;
+                let Value::Path(path) = &args[0].value else {
+                    return Err(self.kind_err(&args[0], "a path"));
+                };
+                let f = self.scalar(&args[1])?;
+                self.path_forces.push((path.length, f));
+                Value::Unit
             }
             other => {
                 let mut msg = format!("unknown function `{other}`");
@@ -560,6 +601,8 @@ impl Interp<'_> {
             Value::Frame(f) => self.frame_method(f, &name, span, &args)?,
             Value::Point(p) => self.point_method(p, &name, span, &args)?,
             Value::Geometry(g) => self.geometry_method(&g, &name, span, &args)?,
+            Value::Path(p) => self.path_method(&p, &name, span, &args)?,
+            Value::PathBuilder(b) => self.builder_method(*b, &name, span, &args)?,
             other => return Err(self.err(span, format!("no method `{name}` on {}", other.kind()))),
         };
         self.done(v, m.span())
@@ -817,12 +860,15 @@ impl Interp<'_> {
         })
     }
 
-    fn geometry_method(&mut self, g: &Geometry, name: &str, span: Span, args: &[Arg]) -> R<Value> {
+    fn geometry_method(&mut self, o: &Obstacle, name: &str, span: Span, args: &[Arg]) -> R<Value> {
         const KNOWN: &[&str] = &[
             "point_on_surface",
             "geodesic_length",
             "geodesic_end_vectors",
+            "wrap",
+            "side",
         ];
+        let g = &o.geometry;
         let radius = match g {
             Geometry::Sphere { radius, .. } | Geometry::Cylinder { radius, .. } => *radius,
         };
@@ -862,7 +908,140 @@ impl Interp<'_> {
                     Value::Tuple(vec![Value::Vector(a), Value::Vector(b)])
                 }
             }
+            "wrap" => {
+                self.arity(name, args, &[2], "(origin point, insertion point)", span)?;
+                let (pa, pb) = (self.point(&args[0])?, self.point(&args[1])?);
+                let path = self
+                    .mech
+                    .wrap_path(o, pa, pb)
+                    .map_err(|e| self.err(span, e.0))?;
+                self.paths_made.push(path.clone());
+                Value::Path(Box::new(path))
+            }
+            "side" => {
+                self.arity(
+                    name,
+                    args,
+                    &[1],
+                    "one vector: paths pass on the side it points to",
+                    span,
+                )?;
+                let v = self.vector(&args[0])?;
+                if v.is_zero_vector() {
+                    return Err(self.err(args[0].span, "the side vector is zero".into()));
+                }
+                Value::Geometry(Box::new(Obstacle {
+                    geometry: g.clone(),
+                    side: Some(v),
+                }))
+            }
             _ => return Err(self.no_method(g.kind(), name, span, KNOWN)),
+        })
+    }
+
+    fn path_method(&mut self, p: &Path, name: &str, span: Span, args: &[Arg]) -> R<Value> {
+        const KNOWN: &[&str] = &[
+            "length",
+            "lengthening_speed",
+            "moment_arm",
+            "tangent_points",
+            "wraps",
+            "arc_length",
+        ];
+        let a = &mut self.mech.arena;
+        let zero = a.zero();
+        Ok(match name {
+            "length" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                Value::Scalar(p.length)
+            }
+            "lengthening_speed" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                Value::Scalar(self.mech.arena.time_derivative(p.length))
+            }
+            "moment_arm" => {
+                self.arity(name, args, &[1], "one coordinate", span)?;
+                let i = self.coord_index(&args[0])?;
+                let a = &mut self.mech.arena;
+                let d = a.diff(p.length, Symbol::Coord(i));
+                Value::Scalar(a.neg(d))
+            }
+            "wraps" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                let w: Vec<ExprId> = p.wraps().map(|w| w.wraps).collect();
+                let a = &mut self.mech.arena;
+                let any = a.add(&w);
+                let one = a.one();
+                Value::Scalar(a.select(any, one, zero))
+            }
+            "arc_length" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                let w: Vec<ExprId> = p.wraps().map(|w| w.arc_length).collect();
+                Value::Scalar(self.mech.arena.add(&w))
+            }
+            "tangent_points" => {
+                self.arity(name, args, &[0], "no arguments", span)?;
+                let w: Vec<_> = p.wraps().collect();
+                let [w] = w.as_slice() else {
+                    return Err(self.err(
+                        span,
+                        format!(
+                            "`tangent_points` is for a path around one obstacle; this path has {}",
+                            w.len()
+                        ),
+                    ));
+                };
+                Value::Tuple(vec![Value::Point(w.t1), Value::Point(w.t2)])
+            }
+            _ => return Err(self.no_method("a path", name, span, KNOWN)),
+        })
+    }
+
+    fn builder_method(
+        &mut self,
+        mut b: PathBuilder,
+        name: &str,
+        span: Span,
+        args: &[Arg],
+    ) -> R<Value> {
+        const KNOWN: &[&str] = &["via", "around", "to"];
+        Ok(match name {
+            "via" | "to" => {
+                self.arity(name, args, &[1], "one point", span)?;
+                let p = self.point(&args[0])?;
+                let part = match b.pending.take() {
+                    Some((o, _)) => self.mech.wrap_path(&o, b.last, p),
+                    None => self.mech.straight_path(b.last, p),
+                }
+                .map_err(|e| self.err(span, e.0))?;
+                b.parts.push(part);
+                b.last = p;
+                if name == "via" {
+                    Value::PathBuilder(Box::new(b))
+                } else {
+                    let path = self.mech.chain_paths(b.parts);
+                    self.paths_made.push(path.clone());
+                    Value::Path(Box::new(path))
+                }
+            }
+            "around" => {
+                self.arity(name, args, &[1], "one obstacle", span)?;
+                let Value::Geometry(o) = &args[0].value else {
+                    return Err(self.kind_err(
+                        &args[0],
+                        "an obstacle (a WrappingSphere or WrappingCylinder)",
+                    ));
+                };
+                if b.pending.is_some() {
+                    return Err(self.err(
+                        args[0].span,
+                        "two obstacles with no via point between them are not supported yet: put a `.via(P)` between the two `.around(…)`".into(),
+                    ));
+                }
+                b.pending = Some(((**o).clone(), args[0].span));
+                Value::PathBuilder(Box::new(b))
+            }
+            _ => return Err(self.no_method("a pathway", name, span, KNOWN)),
         })
     }
 }

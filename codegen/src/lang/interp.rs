@@ -10,6 +10,7 @@ use super::value::{CondKind, Value};
 use crate::error::Diagnostic;
 use crate::expr::{Evaluator, ExprId, Func, Inputs, Symbol};
 use crate::lagrange::lagranges_equations;
+use crate::mechanics::pathway::Path;
 use crate::mechanics::tree::TreeInput;
 use crate::mechanics::wrapping::Geometry;
 use crate::mechanics::{FrameId, Mechanics, PointId, RigidBody, Vector};
@@ -63,6 +64,10 @@ pub(super) struct Interp<'a> {
     pub torques: Vec<(FrameId, Vector, Span)>,
     pub dampers: Vec<(ExprId, ExprId)>,
     pub direct_forces: Vec<(u32, ExprId)>,
+    /// `path_force(path, F)`: (the path's length, its tension).
+    pub path_forces: Vec<(ExprId, ExprId)>,
+    /// Every path made, for the picture.
+    pub paths_made: Vec<Path>,
     /// For the picture: surfaces made, `pos_from` results (to recognise
     /// their magnitudes), distances and geodesics measured.
     pub surfaces_made: Vec<Geometry>,
@@ -124,6 +129,8 @@ pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> 
         torques: Vec::new(),
         dampers: Vec::new(),
         direct_forces: Vec::new(),
+        path_forces: Vec::new(),
+        paths_made: Vec::new(),
         surfaces_made: Vec::new(),
         pos_from_log: Vec::new(),
         measured_segments: Vec::new(),
@@ -838,6 +845,16 @@ impl Interp<'_> {
             for (i, qt) in q_terms.iter_mut().enumerate() {
                 let dl = a.diff(len, Symbol::Coord(i as u32));
                 let t = a.mul(&[c, ldot, dl]);
+                qt.push(a.neg(t));
+            }
+        }
+        for (len, f) in self.path_forces.clone() {
+            // Virtual work: Q_i = −F ∂L/∂q_i, exact for moving attachments
+            // and moving obstacles alike.
+            let a = &mut self.mech.arena;
+            for (i, qt) in q_terms.iter_mut().enumerate() {
+                let dl = a.diff(len, Symbol::Coord(i as u32));
+                let t = a.mul2(f, dl);
                 qt.push(a.neg(t));
             }
         }

@@ -1,7 +1,9 @@
 //! Values the model language computes with.
 
 use crate::expr::ExprId;
+use crate::mechanics::pathway::{Obstacle, Path};
 use crate::mechanics::{FrameId, Mat3, PointId, Vector, wrapping::Geometry};
+use proc_macro2::Span;
 
 /// A condition `expr > 0`, `expr ≥ 0` or `expr = 0`, for constraints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -19,7 +21,13 @@ pub enum Value {
     Triple([ExprId; 3]),
     Frame(FrameId),
     Point(PointId),
-    Geometry(Box<Geometry>),
+    /// A wrapping surface, with the side a path must pass it on, if set.
+    Geometry(Box<Obstacle>),
+    /// A path between two points (`LinearPathway::new`, `obstacle.wrap`,
+    /// `Pathway::new(A)…to(B)`).
+    Path(Box<Path>),
+    /// `Pathway::new(A)` and its `via`/`around` calls so far.
+    PathBuilder(Box<PathBuilder>),
     Inertia(FrameId, Mat3),
     Condition(ExprId, CondKind),
     Str(String),
@@ -39,7 +47,9 @@ impl Value {
             Value::Triple(_) => "a 3-tuple of components (no frame)",
             Value::Frame(_) => "a reference frame",
             Value::Point(_) => "a point",
-            Value::Geometry(g) => match **g {
+            Value::Path(_) => "a path",
+            Value::PathBuilder(_) => "an unfinished pathway (end it with `.to(B)`)",
+            Value::Geometry(g) => match g.geometry {
                 Geometry::Sphere { .. } => "a WrappingSphere",
                 Geometry::Cylinder { .. } => "a WrappingCylinder",
             },
@@ -51,4 +61,15 @@ impl Value {
             Value::Poisoned => "an erroneous value",
         }
     }
+}
+
+/// A chain of via points and obstacles being built, from its first point.
+#[derive(Clone, Debug)]
+pub struct PathBuilder {
+    /// The finished stretches so far.
+    pub parts: Vec<Path>,
+    /// Where the next stretch starts.
+    pub last: PointId,
+    /// An obstacle the next stretch wraps, and where it was given.
+    pub pending: Option<(Obstacle, Span)>,
 }

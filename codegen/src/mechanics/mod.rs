@@ -8,6 +8,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod frame;
+pub mod pathway;
 pub mod tree;
 mod vector;
 pub mod wrapping;

@@ -374,7 +374,22 @@ impl Mechanics {
                 }
             }
         }
-        for p in 0..np {
+        // Only the points the bodies hang from: a point nothing with mass
+        // is located from (a muscle's tangent point) constrains nothing.
+        let mut carries = vec![false; np];
+        for b in &bodies {
+            let mut cur = Some(b.center);
+            while let Some(c) = cur {
+                if std::mem::replace(&mut carries[c.0 as usize], true) {
+                    break;
+                }
+                cur = self.points[c.0 as usize]
+                    .parent
+                    .as_ref()
+                    .map(|(from, _)| *from);
+            }
+        }
+        for p in (0..np).filter(|&p| carries[p]) {
             if let Some((_, v)) = &self.points[p].parent {
                 let comps: Vec<ExprId> = v.components().collect();
                 for c in comps {
