@@ -512,3 +512,56 @@ fn sweep_reports_bad_input_in_one_line() {
         assert!(err.contains(needle), "{err}");
     }
 }
+
+#[test]
+fn simulate_locates_contact_switches_and_keeps_the_tolerance_across_them() {
+    // The wrapped seed's strands touch and leave the bone about twice a
+    // second: each change of formula is located and the run restarts there.
+    // At rtol 1e-10 the trajectory stays within 1e-7 of one at rtol 1e-13,
+    // and the energy (the path is C¹, so the spring is conservative) within 1e-9.
+    let model = support::model_path("sphere_muscle_wrapped");
+    let run = |tol: &str, tag: &str| {
+        let dir = temp_dir(tag);
+        let (code, out, err) = sinew(
+            &[
+                "simulate",
+                model.to_str().unwrap(),
+                "--t-end",
+                "10",
+                "--rtol",
+                tol,
+                "--atol",
+                tol,
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+            "",
+        );
+        assert_eq!(code, 0, "{err}");
+        let rows = trajectory(&dir);
+        let _ = std::fs::remove_dir_all(dir);
+        (out, rows)
+    };
+    let (out, coarse) = run("1e-10", "switch-coarse");
+    let (_, fine) = run("1e-13", "switch-fine");
+    let located: usize = out
+        .split(", ")
+        .find_map(|s| s.strip_suffix(" switches located"))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no switches reported: {out}"));
+    assert!(located >= 10, "{out}");
+    let drift: f64 = out
+        .split("max relative energy drift ")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap();
+    assert!(drift <= 1e-9, "{out}");
+    assert_eq!(coarse.len(), fine.len());
+    let worst = coarse
+        .iter()
+        .zip(&fine)
+        .flat_map(|(a, b)| a[1..5].iter().zip(&b[1..5]).map(|(x, y)| (x - y).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(worst <= 1e-7, "state error {worst:e} at rtol 1e-10");
+}

@@ -50,6 +50,22 @@ pub struct Scene {
     pub segments: Vec<(usize, usize)>,
     /// Geodesics `surface.geodesic_length(A, B)`: surface, from, to.
     pub arcs: Vec<(usize, usize, usize)>,
+    /// The surface parts of wrapped paths (their straight parts are
+    /// segments).
+    pub wraps: Vec<SceneWrap>,
+}
+
+/// The arc of a wrapped path from tangent point `t1` to `t2` (point
+/// indices): it turns by `sweep` radians about the unit `axis` through
+/// `center`, rising uniformly along it (a helix on a cylinder, a great
+/// circle on a sphere); `sweep` is 0 while the path is straight.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneWrap {
+    pub t1: usize,
+    pub t2: usize,
+    pub center: [ExprId; 3],
+    pub axis: [ExprId; 3],
+    pub sweep: ExprId,
 }
 
 /// A wrapping surface of a [`Scene`].
@@ -154,6 +170,31 @@ impl Model {
     /// Total count of distinct expression nodes.
     pub fn node_count(&self) -> usize {
         self.arena.len()
+    }
+
+    /// The state-dependent switching functions of the equations of motion:
+    /// the conditions of every `piecewise` (a path's contact, its side) and
+    /// the arguments of every `abs` that M or f reach. Where one changes
+    /// sign the equations change formula, so integrators stop there and
+    /// restart (`sinew simulate` locates them as events).
+    pub fn switching_functions(&self) -> Vec<ExprId> {
+        use crate::expr::{Func, Node};
+        let mut roots = self.mass_matrix.clone();
+        roots.extend(&self.forcing);
+        let mut out: Vec<ExprId> = self
+            .arena
+            .reachable(&roots)
+            .into_iter()
+            .filter_map(|e| match self.arena.node(e) {
+                Node::Select(c, _, _) => Some(*c),
+                Node::Func(Func::Abs, x) => Some(*x),
+                _ => None,
+            })
+            .filter(|&c| !self.arena.is_parameter_only(c))
+            .collect();
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 
     /// A compiled evaluator for repeated numeric evaluation.

@@ -27,6 +27,8 @@ struct Frame {
     t: f64,
     points: Vec<P3>,
     surfaces: Vec<Surface>,
+    /// Per scene wrap: centre, unit axis, sweep.
+    wraps: Vec<(P3, P3, f64)>,
 }
 
 enum Surface {
@@ -44,7 +46,9 @@ pub fn draw(
     x: &[Vec<f64>],
 ) -> Result<Vec<PathBuf>, String> {
     let scene = &model.scene;
-    if (scene.surfaces.is_empty() && scene.segments.is_empty()) || t.is_empty() {
+    if (scene.surfaces.is_empty() && scene.segments.is_empty() && scene.wraps.is_empty())
+        || t.is_empty()
+    {
         return Ok(Vec::new());
     }
     let frames = evaluate(model, params, t, x);
@@ -105,6 +109,11 @@ fn evaluate(model: &Model, params: &[f64], t: &[f64], x: &[Vec<f64>]) -> Vec<Fra
             }
         }
     }
+    for w in &scene.wraps {
+        roots.extend(&w.center);
+        roots.extend(&w.axis);
+        roots.push(w.sweep);
+    }
     let ev = Evaluator::new(&model.arena, &roots);
     let n = model.nq();
     let last = t.len() - 1;
@@ -141,10 +150,16 @@ fn evaluate(model: &Model, params: &[f64], t: &[f64], x: &[Vec<f64>]) -> Vec<Fra
                     },
                 })
                 .collect();
+            let wraps = scene
+                .wraps
+                .iter()
+                .map(|_| (p3(take(3)), p3(take(3)), take(1)[0]))
+                .collect();
             Frame {
                 t: t[i],
                 points,
                 surfaces,
+                wraps,
             }
         })
         .collect()
@@ -329,6 +344,24 @@ fn wireframe(s: &Surface, points: &[P3]) -> Vec<Vec<P3>> {
     lines
 }
 
+/// A wrapped path's surface part: from `t1`, turning by `sweep` about the
+/// unit axis `k` through `c` while rising uniformly to `t2`'s height.
+fn wrap_arc(c: P3, k: P3, sweep: f64, t1: P3, t2: P3) -> Vec<P3> {
+    let (r1, r2) = (sub(t1, c), sub(t2, c));
+    let (z1, z2) = (dot(r1, k), dot(r2, k));
+    let radial = sub(r1, scale(z1, k));
+    let side = cross(k, radial);
+    let n = 48;
+    (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            let th = s * sweep;
+            let r = add(scale(th.cos(), radial), scale(th.sin(), side));
+            add(c, add(r, scale(z1 + s * (z2 - z1), k)))
+        })
+        .collect()
+}
+
 /// Up to four panels, one per instant, on `root`.
 fn panels<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
@@ -389,7 +422,19 @@ fn panels<DB: DrawingBackend>(
                 .draw_series(LineSeries::new(arc.iter().map(xyz), PATH.stroke_width(3)))
                 .map_err(|e| err(&e))?;
         }
+        for (w, &(c, k, sweep)) in scene.wraps.iter().zip(&f.wraps) {
+            let arc = wrap_arc(c, k, sweep, f.points[w.t1], f.points[w.t2]);
+            chart
+                .draw_series(LineSeries::new(arc.iter().map(xyz), PATH.stroke_width(3)))
+                .map_err(|e| err(&e))?;
+        }
         for ((name, _), p) in scene.points.iter().zip(&f.points) {
+            if name.is_empty() {
+                chart
+                    .draw_series([Circle::new(xyz(p), 2, PATH.filled())])
+                    .map_err(|e| err(&e))?;
+                continue;
+            }
             chart
                 .draw_series([
                     Circle::new(xyz(p), 4, BLACK.filled()).into_dyn(),
@@ -489,6 +534,45 @@ mod tests {
                 "{len} vs {}",
                 e.outputs[0]
             );
+        }
+    }
+
+    #[test]
+    fn the_drawn_wrapped_path_is_as_long_as_the_model_says() {
+        // elbow_wrap: a chain over a sphere and a cylinder, and a wrap; the
+        // polyline of segments and arcs (helices) has each path's length.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../examples/models/elbow_wrap.rs"
+        );
+        let model = sinew_codegen::parse_model_file(path).unwrap();
+        let scene = &model.scene;
+        assert_eq!(scene.wraps.len(), 3);
+        let p = model.default_params();
+        let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
+        let ts: Vec<f64> = (0..4).map(f64::from).collect();
+        let xs: Vec<Vec<f64>> = ts
+            .iter()
+            .map(|t| vec![0.3 - 0.2 * t, 0.2 + 0.7 * t, 0.0, 0.0])
+            .collect();
+        let frames = evaluate(&model, &p, &ts, &xs);
+        let dist = |a: P3, b: P3| dot(sub(a, b), sub(a, b)).sqrt();
+        for (f, x) in frames.iter().zip(&xs) {
+            let mut len: f64 = scene
+                .segments
+                .iter()
+                .map(|&(i, j)| dist(f.points[i], f.points[j]))
+                .sum();
+            for (w, &(c, k, sweep)) in scene.wraps.iter().zip(&f.wraps) {
+                let arc = wrap_arc(c, k, sweep, f.points[w.t1], f.points[w.t2]);
+                // The arc ends at the second tangent point.
+                assert!(dist(*arc.last().unwrap(), f.points[w.t2]) < 1e-12);
+                len += arc.windows(2).map(|w| dist(w[0], w[1])).sum::<f64>();
+            }
+            let e = model.evaluate(&p, &x[..2], &x[2..]).unwrap();
+            let want = e.outputs[names.iter().position(|n| *n == "flexor_length").unwrap()]
+                + e.outputs[names.iter().position(|n| *n == "extensor_length").unwrap()];
+            assert!((len - want).abs() < 1e-5, "{len} vs {want}");
         }
     }
 }

@@ -142,30 +142,69 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     fns.prepare(&params, &mut c)
         .map_err(|_| "prepare failed".to_string())?;
 
-    let rhs = |_t: f64, x: &[f64], out: &mut [f64]| -> Result<(), RhsError> {
+    let mut rhs = |_t: f64, x: &[f64], out: &mut [f64]| -> Result<(), RhsError> {
         fns.rhs(x, &c, out).map_err(RhsError)
     };
 
     // Samples on the output grid, from the dense output.
     let mut traj = integrate::Trajectory::new(&x0, a.dt_out, a.t_end);
+    let mut events = 0usize;
     let started = Instant::now();
     let mut progress = Progress::new(a.t_end, started);
     let stats = match a.method.as_str() {
         "dop853" | "dopri5" => {
-            let opts = Options {
+            let mut opts = Options {
                 rtol: a.rtol,
                 atol: a.atol,
                 max_steps: a.max_steps,
                 ..Options::default()
             };
-            let sample = |step: &integrate::DenseStep, _: &[f64]| {
-                progress.update(step.t1());
-                traj.sample(step)
-            };
-            if a.method == "dop853" {
-                integrate::dop853(rhs, 0.0, &x0, a.t_end, &opts, sample)
-            } else {
-                integrate::dopri5(rhs, 0.0, &x0, a.t_end, &opts, sample)
+            'adaptive: {
+            let mut switches = Switches::new(model, &params);
+            let mut stats = integrate::Stats::default();
+            let (mut t, mut x) = (0.0, x0.clone());
+            loop {
+                let mut event: Option<(f64, Vec<f64>, f64)> = None;
+                switches.reset(&x);
+                let sample = |step: &integrate::DenseStep, x1: &[f64]| {
+                    progress.update(step.t1());
+                    match switches.crossing(step, x1) {
+                        Some(te) => {
+                            let mut xe = vec![0.0; x1.len()];
+                            step.eval(te, &mut xe);
+                            traj.sample_until(step, te);
+                            event = Some((te, xe, step.h));
+                            integrate::Flow::Stop
+                        }
+                        None => traj.sample(step),
+                    }
+                };
+                let mut left = opts.clone();
+                left.max_steps = a.max_steps.saturating_sub(stats.accepted + stats.rejected).max(1);
+                let run = if a.method == "dop853" {
+                    integrate::dop853(&mut rhs, t, &x, a.t_end, &left, sample)
+                } else {
+                    integrate::dopri5(&mut rhs, t, &x, a.t_end, &left, sample)
+                };
+                let s = match run {
+                    Ok(s) => s,
+                    Err(e) => break 'adaptive Err(e),
+                };
+                stats.accepted += s.accepted;
+                stats.rejected += s.rejected;
+                stats.rhs_evaluations += s.rhs_evaluations;
+                match event {
+                    Some((te, xe, h)) if te < a.t_end => {
+                        events += 1;
+                        (t, x) = (te, xe);
+                        // Restart with the step size that reached the event,
+                        // not a fresh estimate and its rejections.
+                        opts.first_step = Some(h);
+                    }
+                    _ => break,
+                }
+            }
+            Ok(stats)
             }
         }
         "rk4" => {
@@ -264,12 +303,17 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let mut stdout = std::io::stdout().lock();
     let _ = writeln!(
         stdout,
-        "{}: t = 0..{} s, {} steps ({} rejected), {} rhs evaluations, max relative energy drift {:.2e}, {:.1} ms; wrote {} and {} plots",
+        "{}: t = 0..{} s, {} steps ({} rejected), {} rhs evaluations{}, max relative energy drift {:.2e}, {:.1} ms; wrote {} and {} plots",
         model.name,
         a.t_end,
         stats.accepted,
         stats.rejected,
         stats.rhs_evaluations,
+        match events {
+            0 => String::new(),
+            1 => ", 1 switch located".to_string(),
+            n => format!(", {n} switches located"),
+        },
         drift,
         wall.as_secs_f64() * 1e3,
         path.display(),
@@ -332,5 +376,76 @@ impl Progress {
         if let Some(bar) = self.bar.take() {
             bar.finish_and_clear();
         }
+    }
+}
+
+/// The model's switching functions ([`Model::switching_functions`]) along
+/// a run: a step across which one changes sign ends at the first such
+/// time, and the run restarts there, so no step straddles a change of
+/// formula (a path's contact, a `piecewise`).
+struct Switches {
+    eval: sinew_codegen::expr::Evaluator,
+    params: Vec<f64>,
+    n: usize,
+    signs: Vec<bool>,
+    buf: Vec<f64>,
+}
+
+impl Switches {
+    fn new(model: &Model, params: &[f64]) -> Switches {
+        let fns = model.switching_functions();
+        Switches {
+            eval: sinew_codegen::expr::Evaluator::new(&model.arena, &fns),
+            params: params.to_vec(),
+            n: model.nq(),
+            signs: Vec::new(),
+            buf: vec![0.0; 2 * model.nq()],
+        }
+    }
+
+    fn values(&self, x: &[f64]) -> Vec<f64> {
+        self.eval.eval(&sinew_codegen::expr::Inputs {
+            params: &self.params,
+            q: &x[..self.n],
+            qd: &x[self.n..],
+            qdd: &[],
+        })
+    }
+
+    fn reset(&mut self, x: &[f64]) {
+        self.signs = self.values(x).iter().map(|v| *v > 0.0).collect();
+    }
+
+    /// The first time in `step` where a switching function changes sign.
+    fn crossing(&mut self, step: &integrate::DenseStep, x1: &[f64]) -> Option<f64> {
+        if self.signs.is_empty() {
+            return None;
+        }
+        let now: Vec<bool> = self.values(x1).iter().map(|v| *v > 0.0).collect();
+        let mut first: Option<f64> = None;
+        let tol = 1e-14 * step.t1().abs().max(1.0);
+        for (k, (&was, &is)) in self.signs.iter().zip(&now).enumerate() {
+            if was == is {
+                continue;
+            }
+            let (eval, params, n) = (&self.eval, &self.params, self.n);
+            let te = step.locate_sign_change(&mut self.buf, tol, |_, x| {
+                let v = eval.eval(&sinew_codegen::expr::Inputs {
+                    params,
+                    q: &x[..n],
+                    qd: &x[n..],
+                    qdd: &[],
+                })[k];
+                // The sign test of the generated code: `v > 0` or not.
+                if v > 0.0 { 1.0 } else { -1.0 }
+            });
+            if let Some(te) = te {
+                first = Some(first.map_or(te, |f: f64| f.min(te)));
+            }
+        }
+        if first.is_none() {
+            self.signs = now;
+        }
+        first
     }
 }

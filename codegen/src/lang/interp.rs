@@ -10,12 +10,12 @@ use super::value::{CondKind, Value};
 use crate::error::Diagnostic;
 use crate::expr::{Evaluator, ExprId, Func, Inputs, Symbol};
 use crate::lagrange::lagranges_equations;
-use crate::mechanics::pathway::Path;
+use crate::mechanics::pathway::{Path, Piece};
 use crate::mechanics::tree::TreeInput;
 use crate::mechanics::wrapping::Geometry;
 use crate::mechanics::{FrameId, Mechanics, PointId, RigidBody, Vector};
 use crate::model::{
-    Constraint, Coordinate, Formulation, Model, Output, Parameter, Scene, SceneSurface,
+    Constraint, Coordinate, Formulation, Model, Output, Parameter, Scene, SceneSurface, SceneWrap,
 };
 
 pub(super) type MakeDiag<'a> = dyn Fn(Span, String) -> Diagnostic + 'a;
@@ -1045,16 +1045,28 @@ impl Interp<'_> {
             })
             .collect();
         names.sort();
+        let tangent: std::collections::HashSet<PointId> = self
+            .paths_made
+            .iter()
+            .flat_map(|p| p.wraps().flat_map(|w| [w.t1, w.t2]))
+            .collect();
         let mut index: HashMap<PointId, usize> = HashMap::new();
         let mut point = |mech: &mut Mechanics, scene: &mut Scene, p: PointId| -> Option<usize> {
             if let Some(&i) = index.get(&p) {
                 return Some(i);
             }
             let r = mech.pos_from_fixed(p).ok()?;
-            let name = names
-                .iter()
-                .find(|(_, q)| *q == p)
-                .map_or_else(|| format!("P{}", p.0), |(k, _)| k.clone());
+            // Unbound tangent points go unlabelled; other points by id.
+            let name = names.iter().find(|(_, q)| *q == p).map_or_else(
+                || {
+                    if tangent.contains(&p) {
+                        String::new()
+                    } else {
+                        format!("P{}", p.0)
+                    }
+                },
+                |(k, _)| k.clone(),
+            );
             scene.points.push((name, mech.express(&r, n)));
             index.insert(p, scene.points.len() - 1);
             Some(scene.points.len() - 1)
@@ -1098,6 +1110,46 @@ impl Interp<'_> {
             ) && !scene.segments.contains(&(i, j))
             {
                 scene.segments.push((i, j));
+            }
+        }
+        for path in std::mem::take(&mut self.paths_made) {
+            for piece in &path.pieces {
+                let mut segment = |mech: &mut Mechanics, scene: &mut Scene, a, b| {
+                    if let (Some(i), Some(j)) = (point(mech, scene, a), point(mech, scene, b))
+                        && !scene.segments.contains(&(i, j))
+                    {
+                        scene.segments.push((i, j));
+                    }
+                };
+                match piece {
+                    Piece::Straight(a, b) => segment(&mut self.mech, &mut scene, *a, *b),
+                    Piece::Wrap(w) => {
+                        segment(&mut self.mech, &mut scene, w.from, w.t1);
+                        segment(&mut self.mech, &mut scene, w.t2, w.to);
+                        let center = match &w.obstacle.geometry {
+                            Geometry::Sphere { center, .. } | Geometry::Cylinder { center, .. } => {
+                                *center
+                            }
+                        };
+                        let (Some(t1), Some(t2), Ok(c)) = (
+                            point(&mut self.mech, &mut scene, w.t1),
+                            point(&mut self.mech, &mut scene, w.t2),
+                            self.mech.pos_from_fixed(center),
+                        ) else {
+                            continue;
+                        };
+                        let wrap = SceneWrap {
+                            t1,
+                            t2,
+                            center: self.mech.express(&c, n),
+                            axis: self.mech.express(&w.axis, n),
+                            sweep: w.sweep,
+                        };
+                        if !scene.wraps.contains(&wrap) {
+                            scene.wraps.push(wrap);
+                        }
+                    }
+                }
             }
         }
         for (g, a, b) in std::mem::take(&mut self.measured_arcs) {

@@ -67,10 +67,16 @@ impl Trajectory {
     /// Records the grid points inside an accepted step; use it as (or in)
     /// an integrator's observer.
     pub fn sample(&mut self, step: &DenseStep) -> Flow {
+        self.sample_until(step, step.t1())
+    }
+
+    /// Records the grid points of a step up to `t_stop` (an event inside
+    /// the step, after which the run restarts).
+    pub fn sample_until(&mut self, step: &DenseStep, t_stop: f64) -> Flow {
         let n = self.x[0].len();
         while self.t.len() < self.n_points {
             let tk = self.grid(self.t.len());
-            if tk > step.t1() + 1e-12 * self.t_end.abs().max(1.0) {
+            if tk > t_stop + 1e-12 * self.t_end.abs().max(1.0) {
                 break;
             }
             let mut v = vec![0.0; n];
