@@ -86,5 +86,36 @@ fn rhs(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, rhs);
+/// elbow_wrap: two joints, a flexor over a sphere and a cylinder with via
+/// points, an extensor over the cylinder; states across the contact changes.
+fn wrapped(c: &mut Criterion) {
+    use sinew_examples::elbow_wrap::ElbowWrap;
+    let xs: Vec<[f64; 4]> = ring()
+        .iter()
+        .map(|x| [x[0] * 0.3 - 0.3, x[0], x[2], x[3]])
+        .collect();
+    let consts = ElbowWrap::prepare(&ElbowWrap::DEFAULTS);
+    c.bench_function("elbow_wrap/rhs (1024 states, prepare hoisted)", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for x in &xs {
+                let xd = ElbowWrap::rhs(0.0, std::hint::black_box(x), &consts).unwrap();
+                acc += xd[2] + xd[3];
+            }
+            acc
+        })
+    });
+    c.bench_function("elbow_wrap/outputs (1024 states)", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for x in &xs {
+                let y = ElbowWrap::outputs(std::hint::black_box(x), &consts).unwrap();
+                acc += y[1] + y[5];
+            }
+            acc
+        })
+    });
+}
+
+criterion_group!(benches, rhs, wrapped);
 criterion_main!(benches);

@@ -98,5 +98,15 @@ pub mod spring {
     include!(concat!(env!("OUT_DIR"), "/spring.rs"));
 }
 
+/// An arm whose flexor and extensor wrap a sphere and a cylinder.
+pub mod elbow_wrap {
+    include!(concat!(env!("OUT_DIR"), "/elbow_wrap.rs"));
+}
+
+/// The seed's muscle with true tangent points.
+pub mod sphere_muscle_wrapped {
+    include!(concat!(env!("OUT_DIR"), "/sphere_muscle_wrapped.rs"));
+}
+
 /// The directory build.rs generated into (for tests that compile the C again).
 pub const OUT_DIR: &str = env!("OUT_DIR");
