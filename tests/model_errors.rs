@@ -319,3 +319,69 @@ fn formulation_takes_one_known_name_once() {
         "the formulation is already chosen",
     );
 }
+
+const PATH_HEAD: &str = "    let B = N.orient_axis(N.z, q);
+    let A = O.locate(l * N.x);
+    let P = O.locate(l * B.y);
+    let V = O.locate(l * N.y);
+    let s = WrappingSphere::new(0.1, O);
+";
+
+#[test]
+fn two_obstacles_without_a_via_point_are_refused_at_the_second() {
+    assert_error(
+        &format!("{PATH_HEAD}    let p = Pathway::new(A).around(s).around(s).to(P);"),
+        "11:46",
+        "two obstacles with no via point between them are not supported yet",
+    );
+}
+
+#[test]
+fn tangent_points_need_exactly_one_obstacle() {
+    assert_error(
+        &format!(
+            "{PATH_HEAD}    let p = Pathway::new(A).around(s).via(V).around(s).to(P);\n    let (T1, T2) = p.tangent_points();"
+        ),
+        "12:22",
+        "`tangent_points` is for a path around one obstacle; this path has 2",
+    );
+    assert_error(
+        &format!("{PATH_HEAD}    let (T1, T2) = LinearPathway::new(A, P).tangent_points();"),
+        "11:45",
+        "this path has 0",
+    );
+}
+
+#[test]
+fn path_misuse_says_what_was_expected() {
+    assert_error(
+        &format!("{PATH_HEAD}    path_force(A, 10.0);"),
+        "11:16",
+        "expected a path, found a point `A`",
+    );
+    assert_error(
+        &format!("{PATH_HEAD}    let x = s.wrap(A, P).lenght();"),
+        "11:26",
+        "no method `lenght` on a path; did you mean `length`?",
+    );
+    assert_error(
+        &format!("{PATH_HEAD}    let p = Pathway::new(A).around(q).to(P);"),
+        "11:36",
+        "expected an obstacle (a WrappingSphere or WrappingCylinder)",
+    );
+    assert_error(
+        &format!("{PATH_HEAD}    let x = Pathway::new(A).via(V).length();"),
+        "11:36",
+        "no method `length` on a pathway",
+    );
+    assert_error(
+        &format!("{PATH_HEAD}    let t = s.side(0 * N.x);"),
+        "11:20",
+        "the side vector is zero",
+    );
+    assert_error(
+        &format!("{PATH_HEAD}    let x = s.wrap(A, P).moment_arm(l);"),
+        "11:37",
+        "expected a generalized coordinate",
+    );
+}

@@ -9,8 +9,16 @@ const SEED: &str = include_str!("../examples/models/sphere_muscle.rs");
 const PENDULUM: &str = include_str!("../examples/models/double_pendulum.rs");
 const SINK: &str = include_str!("../examples/models/kitchen_sink.rs");
 const TREE: &str = include_str!("../tests/reference/trees/branched_tree.rs");
+const ELBOW: &str = include_str!("../examples/models/elbow_wrap.rs");
 
 const TOKENS: &[&str] = &[
+    ".wrap(",
+    ".side(",
+    ".around(",
+    ".via(",
+    "LinearPathway::new(",
+    "path_force(",
+    ".tangent_points()",
     "(",
     ")",
     "[",
@@ -174,6 +182,11 @@ proptest! {
     }
 
     #[test]
+    fn mutated_wrapping_model_never_panics(ops in prop::collection::vec((any::<u8>(), any::<usize>(), any::<usize>()), 1..6)) {
+        downstream(&mutate(ELBOW, &ops));
+    }
+
+    #[test]
     fn arbitrary_text_never_panics(s in "\\PC{0,200}") {
         let _ = sinew_codegen::lang::parse_model(&s, "fuzz.rs");
         let wrapped = format!("fn m() {{ let q = coordinate(0.0, 0.0); {s} }}");
@@ -327,4 +340,23 @@ fn random_sums_of_powers_evaluate_alike_before_and_after_optimizing() {
             );
         }
     }
+}
+
+#[test]
+fn a_constant_that_overflows_in_the_derivation_is_a_model_error() {
+    // Regression (found by the fuzzer): `(1 + s²).powf(1.51e308)` is finite,
+    // but differentiating it twice multiplies the exponents into an
+    // infinite constant, and the Rust emitter panicked on the literal.
+    let src = "fn big() {
+        let s = coordinate(0.5, 0.0);
+        kinetic_energy(s.dt().powi(2));
+        potential_energy((1 + s.powi(2)).powf(1.51e308) * s.dt().powi(2));
+    }";
+    let err = sinew_codegen::parse_model(src, "big.rs")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("big.rs:1:4: error: the equations of motion have no real value"),
+        "{err}"
+    );
 }

@@ -941,6 +941,23 @@ impl Interp<'_> {
                 (t, v, eqs, Formulation::Lagrange, why)
             }
         };
+        // Differentiating can overflow a constant (`x.powf(1.5e308)` twice
+        // differentiated): the equations then have no real value.
+        {
+            let a = &self.mech.arena;
+            let bad = eqs
+                .mass_matrix
+                .iter()
+                .chain(&eqs.forcing)
+                .chain([&t, &v])
+                .any(|&e| a.is_undefined(e));
+            if bad {
+                return Err(self.err(
+                    name_span,
+                    "the equations of motion have no real value: a constant overflows f64 (or divides by zero) when they are derived; check very large literals or exponents".into(),
+                ));
+            }
+        }
         // A coordinate nothing with inertia moves has a zero row in M: its
         // acceleration is undefined at every state, a mistake in the model.
         for i in 0..nq {
