@@ -89,9 +89,9 @@ RING = 1024
 QDOT = 1.3
 PASSES = 1000          # passes over the ring per timed round (~1M calls)
 ROUNDS_PER_RUN = 3     # rounds per variant inside one harness run
-RUNS = 5               # harness runs per build, round-robin over the builds
-OSIM_WARMUP_BLOCKS = 1  # untimed passes over each ring first
-OSIM_BLOCKS = 9         # timed passes over the ring per kind (9216 calls)
+RUNS = 7               # rounds of (one harness run per build, one OpenSim round)
+OSIM_WARMUP_PASSES = 1  # untimed passes over each ring first
+OSIM_PASSES = 3         # passes over the ring per kind per round (3072 calls)
 LENGTH_TOL = 1e-12     # sinew vs closed form
 FD_TOL = 1e-5          # sinew moment arm vs central difference of closed form
 FD_STEP = 1e-6
@@ -350,16 +350,14 @@ def check_sinew(name, data):
     return out
 
 
-def time_sinew(exes):
-    """Round-robin over the builds, RUNS times; {(label, model, ring): [ns]}."""
-    times = {}
-    for _ in range(RUNS):
-        for label, exe in exes.items():
-            res = run([exe, "time", str(PASSES), str(ROUNDS_PER_RUN)])
-            for line in res.stdout.splitlines():
-                m, ring, ns = line.split()
-                times.setdefault((label, m, ring), []).append(float(ns))
-    return times
+def time_sinew_run(exes, times):
+    """One harness run per build (round-robin); appends to
+    times[(label, model, ring)] the ns/eval of each round."""
+    for label, exe in exes.items():
+        res = run([exe, "time", str(PASSES), str(ROUNDS_PER_RUN)])
+        for line in res.stdout.splitlines():
+            m, ring, ns = line.split()
+            times.setdefault((label, m, ring), []).append(float(ns))
 
 
 # --------------------------------------------------------------------------
@@ -375,36 +373,58 @@ def load_opensim_reference():
     return mod
 
 
-def opensim_side(ref, name, sinew_data):
-    osim = ref.osim
-    model, state, coord, path = ref.build_model(GEOMETRY[name])
-    rings = {r: sinew_data[(name, r)][0] for r in RINGS}
+class OpenSimBench:
+    """One OpenSim model: agreement checks at construction, then timed rounds
+    (round()) that main() interleaves with the sinew runs, so both sides see
+    the same spells of machine load; the best round is reported."""
 
-    # Agreement with sinew at every state of both rings (and wrap flags).
-    agree = {}
-    for ring, qs in rings.items():
-        _, _, length, ma = sinew_data[(name, ring)]
-        ol, om, ow = [], [], []
-        for q in qs:
-            coord.setValue(state, float(q), False)
-            model.realizePosition(state)
-            ol.append(path.getLength(state))
-            om.append(path.computeMomentArm(state, coord))
-            ow.append(path.getCurrentPath(state).getSize() > 2)
-        dl = float(np.abs(np.array(ol) - length).max())
-        dm = float(np.abs(np.array(om) - ma).max())
-        assert dl <= OSIM_LENGTH_TOL, f"{name} {ring}: |OpenSim L - sinew L| = {dl:.3e}"
-        assert dm <= OSIM_MA_TOL, f"{name} {ring}: |OpenSim r - sinew r| = {dm:.3e}"
-        agree[ring] = dict(max_dl=dl, max_dma=dm, wraps=np.array(ow))
+    KINDS = [("ring", "ring"), ("q0.1", "q0.1"), ("overhead", "ring")]
 
-    perf = time.perf_counter_ns
-    qlists = {r: [float(q) for q in qs] for r, qs in rings.items()}
+    def __init__(self, ref, name, sinew_data):
+        self.version = ref.osim.GetVersion()
+        self.model, self.state, self.coord, self.path = ref.build_model(GEOMETRY[name])
+        self.qlists = {r: [float(q) for q in sinew_data[(name, r)][0]] for r in RINGS}
+        self.agree = {}
+        # Agreement with sinew at every state of both rings (and wrap flags).
+        for ring, qs in self.qlists.items():
+            _, _, length, ma = sinew_data[(name, ring)]
+            ol, om, ow = [], [], []
+            for q in qs:
+                self.coord.setValue(self.state, q, False)
+                self.model.realizePosition(self.state)
+                ol.append(self.path.getLength(self.state))
+                om.append(self.path.computeMomentArm(self.state, self.coord))
+                ow.append(self.path.getCurrentPath(self.state).getSize() > 2)
+            dl = float(np.abs(np.array(ol) - length).max())
+            dm = float(np.abs(np.array(om) - ma).max())
+            assert dl <= OSIM_LENGTH_TOL, f"{name} {ring}: |OpenSim L - sinew L| = {dl:.3e}"
+            assert dm <= OSIM_MA_TOL, f"{name} {ring}: |OpenSim r - sinew r| = {dm:.3e}"
+            self.agree[ring] = dict(max_dl=dl, max_dma=dm, wraps=np.array(ow))
+        self.rounds = {k: [] for k, _ in self.KINDS}   # per round: stats dict
+        self.distinct = {k: set() for k, _ in self.KINDS}
+        for _ in range(OSIM_WARMUP_PASSES):
+            for key, ring in self.KINDS:
+                self._pass(key, self.qlists[ring])
 
-    def block_path(qs):
-        # One pass over the ring: consecutive q's differ, so every call
-        # invalidates the position stage and recomputes the path.
+    def _pass(self, key, qs):
+        """One pass over a ring; per-call ns and the set of lengths."""
+        perf = time.perf_counter_ns
+        model, state, coord, path = self.model, self.state, self.coord, self.path
         ts, lengths = [], set()
+        if key == "overhead":
+            # Same loop shape and four bound-method calls, but trivial ones.
+            for q in qs:
+                t0 = perf()
+                state.getTime()
+                state.getTime()
+                state.getTime()
+                state.getTime()
+                t1 = perf()
+                ts.append(t1 - t0)
+            return ts, lengths
         for q in qs:
+            # Consecutive q's differ, so every call invalidates the position
+            # stage and the path is recomputed.
             t0 = perf()
             coord.setValue(state, q, False)
             model.realizePosition(state)
@@ -415,45 +435,26 @@ def opensim_side(ref, name, sinew_data):
             lengths.add(length)
         return ts, lengths
 
-    def block_overhead(qs):
-        # Same loop shape and four bound-method calls, but trivial ones.
-        ts = []
-        for q in qs:
-            t0 = perf()
-            state.getTime()
-            state.getTime()
-            state.getTime()
-            state.getTime()
-            t1 = perf()
-            ts.append(t1 - t0)
-        return ts, set()
+    def round(self):
+        passes = {k: [] for k, _ in self.KINDS}
+        for _ in range(OSIM_PASSES):               # kinds interleaved pass by pass
+            for key, ring in self.KINDS:
+                ts, lengths = self._pass(key, self.qlists[ring])
+                passes[key].append(ts)
+                self.distinct[key] |= lengths
+        for key, ps in passes.items():
+            arr = np.array(ps, dtype=float) / 1000.0   # us, shape (passes, RING)
+            self.rounds[key].append(dict(
+                # the brief's figure: median over the round's calls
+                median=float(np.median(arr)),
+                # commensurate with sinew's ring mean: mean over the states of
+                # each state's median (robust to interrupts, keeps the mix)
+                state_mean=float(np.median(arr, axis=0).mean())))
 
-    kinds = [("ring", block_path, "ring"), ("q0.1", block_path, "q0.1"),
-             ("overhead", block_overhead, "ring")]
-    for _ in range(OSIM_WARMUP_BLOCKS):
-        for _, fn, ring in kinds:
-            fn(qlists[ring])
-    blocks = {k: [] for k, _, _ in kinds}      # [block][state] ns
-    distinct = {k: set() for k, _, _ in kinds}
-    for _ in range(OSIM_BLOCKS):               # kinds interleaved block by block
-        for key, fn, ring in kinds:
-            ts, lengths = fn(qlists[ring])
-            blocks[key].append(ts)
-            distinct[key] |= lengths
-    stats = {}
-    for key, bl in blocks.items():
-        arr = np.array(bl, dtype=float) / 1000.0   # us, shape (blocks, RING)
-        stats[key] = dict(
-            # the brief's figure: median over all calls
-            median=float(np.median(arr)),
-            # commensurate with sinew's ring mean: mean over states of the
-            # per-state median (robust to interrupts, keeps the ring's mix)
-            state_mean=float(np.median(arr, axis=0).mean()),
-            block_medians=(float(np.median(arr, axis=1).min()),
-                           float(np.median(arr, axis=1).max())))
-    return dict(stats=stats, calls=OSIM_BLOCKS * RING, agree=agree,
-                distinct={k: len(v) for k, v in distinct.items()},
-                version=osim.GetVersion())
+    def best(self, key, stat):
+        """(best round, worst round) of a statistic, us."""
+        vals = [r[stat] for r in self.rounds[key]]
+        return min(vals), max(vals)
 
 
 # --------------------------------------------------------------------------
@@ -484,16 +485,18 @@ def march_native():
 
 def report(sinew_version, osim_res, sinew_checks, times, ops):
     L = []
-    L.append(machine_line(osim_res["sphere_wrap"]["version"]))
+    L.append(machine_line(osim_res["sphere_wrap"].version))
     L.append(f"wrap_bench: one wrapped path, length + moment arm per evaluation; {sinew_version}")
     L.append(f"sinew: gcc -std=c99, -march=native = {march_native()}; ring of {RING} states, "
              f"{PASSES} passes per round, best (median) of {RUNS * ROUNDS_PER_RUN} rounds, "
              f"builds and variants interleaved")
     L.append(f"OpenSim: Python, per call setValue(s,q,False)+realizePosition+getLength+"
-             f"computeMomentArm; {OSIM_BLOCKS} passes over each ring ({OSIM_BLOCKS * RING} "
-             f"calls), interleaved with the overhead loop; 'median of calls' = median over all "
-             f"calls, 'ring mean' = mean over the ring's states of each state's median "
-             f"(commensurate with sinew's ring mean)")
+             f"computeMomentArm; a round = {OSIM_PASSES} passes over each ring "
+             f"({OSIM_PASSES * RING} calls) interleaved with the overhead loop; best (worst) of "
+             f"{RUNS} rounds, interleaved with the sinew runs")
+    L.append("  'median of calls' = median over a round's calls; 'ring mean' = mean over the "
+             "ring's states of each state's median (commensurate with sinew's ring mean); "
+             "'- ovh' subtracts the best overhead round")
     L.append("rings: 'ring' q = -pi + 2pi k/1023 (wrapping + straight); "
              "'q0.1' q = 0.1 + 1e-9 k (all wrap)")
     for name in MODELS:
@@ -513,39 +516,35 @@ def report(sinew_version, osim_res, sinew_checks, times, ops):
                 t = times[(label, name, ring)]
                 cells.append(f"{min(t):8.2f} ({statistics.median(t):7.2f})")
             L.append(f"  {'sinew C ' + label + ', ns/eval':40s}{cells[0]:>24s}{cells[1]:>24s}")
-        st = o["stats"]
-        ov = st["overhead"]["median"]
+        ov = o.best("overhead", "median")[0]
         o3 = [min(times[("-O3", name, r)]) for r in RINGS]
 
         def row(label, vals, fmt="{:24.2f}", extra=""):
             L.append(f"  {label:40s}" + "".join(fmt.format(v) for v in vals) + extra)
 
         for stat, what in (("median", "median of calls"), ("state_mean", "ring mean")):
-            raw = [st[r][stat] for r in RINGS]
+            raw = [o.best(r, stat)[0] for r in RINGS]
+            worst = [o.best(r, stat)[1] for r in RINGS]
             net = [x - ov for x in raw]
-            extra = ""
-            if stat == "median":
-                lo = [st[r]["block_medians"] for r in RINGS]
-                extra = ("   (block medians " + ", ".join(f"{a:.2f}..{b:.2f}" for a, b in lo)
-                         + ")")
-            row(f"OpenSim {what}, us/call", raw, extra=extra)
+            row(f"OpenSim {what}, us/call", [f"{a:8.2f} ({b:7.2f})" for a, b in zip(raw, worst)],
+                fmt="{:>24s}")
             row(f"OpenSim {what} - ovh, us/call", net,
                 extra=f"   (overhead {ov * 1000:.0f} ns: 4 x s.getTime())"
                 if stat == "median" else "")
             ratios = [f"{1000 * raw[i] / o3[i]:.0f}x / {1000 * net[i] / o3[i]:.0f}x"
                       for i in range(2)]
             row(f"ratio {what} / sinew -O3, raw/-ovh", ratios, fmt="{:>24s}")
-        mism = sum(int((o["agree"][r]["wraps"] != ck[r]["wraps"]).sum()) for r in RINGS)
+        mism = sum(int((o.agree[r]["wraps"] != ck[r]["wraps"]).sum()) for r in RINGS)
         L.append(f"  checks (both rings): max|L - closed form| "
                  f"{max(ck[r]['max_dl'] for r in RINGS):.1e}, "
                  f"max|r + dL/dq (closed form, central diff)| "
                  f"{max(ck[r]['max_dma_fd'] for r in RINGS):.1e}; OpenSim vs sinew "
-                 f"max|dL| {max(o['agree'][r]['max_dl'] for r in RINGS):.1e}, "
-                 f"max|dr| {max(o['agree'][r]['max_dma'] for r in RINGS):.1e}")
+                 f"max|dL| {max(o.agree[r]['max_dl'] for r in RINGS):.1e}, "
+                 f"max|dr| {max(o.agree[r]['max_dma'] for r in RINGS):.1e}")
         L.append(f"  wrapping on 'ring': {int(ck['ring']['wraps'].sum())}/{RING} states "
                  f"(closed form; OpenSim's getCurrentPath disagrees on {mism}); OpenSim "
-                 f"distinct lengths in the timed calls: ring {o['distinct']['ring']}, "
-                 f"q0.1 {o['distinct']['q0.1']}")
+                 f"distinct lengths in the timed calls: ring {len(o.distinct['ring'])}, "
+                 f"q0.1 {len(o.distinct['q0.1'])}")
     return "\n".join(L) + "\n"
 
 
@@ -572,14 +571,21 @@ def main():
                 assert np.abs(l1 - l0).max() <= 1e-13 and np.abs(m1 - m0).max() <= 1e-12, \
                     f"{label} differs from -O3 on {key}"
         checks = {name: check_sinew(name, data) for name in MODELS}
-        times = time_sinew(exes)
 
-    ref = load_opensim_reference()
-    osim_res = {name: opensim_side(ref, name, data) for name in MODELS}
-    for name in MODELS:
-        for ring in RINGS:
-            mism = int((osim_res[name]["agree"][ring]["wraps"] != checks[name][ring]["wraps"]).sum())
-            assert mism == 0, f"{name} {ring}: OpenSim and closed form disagree on wrapping"
+        ref = load_opensim_reference()
+        osim_res = {name: OpenSimBench(ref, name, data) for name in MODELS}
+        for name in MODELS:
+            for ring in RINGS:
+                mism = int((osim_res[name].agree[ring]["wraps"]
+                            != checks[name][ring]["wraps"]).sum())
+                assert mism == 0, f"{name} {ring}: OpenSim and closed form disagree on wrapping"
+
+        # Timing: sinew builds and OpenSim rounds interleaved.
+        times = {}
+        for _ in range(RUNS):
+            time_sinew_run(exes, times)
+            for bench in osim_res.values():
+                bench.round()
 
     text = report(sinew_version, osim_res, checks, times, ops)
     print(text, end="")
