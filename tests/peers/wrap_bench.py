@@ -19,22 +19,26 @@ from A, fixed in the ground, to P, fixed in the body):
              -O3 -march=native.  Timed over a ring of 1024 states, one pass =
              1024 calls; a round = PASSES passes; rounds of all variants
              (model x ring) interleaved inside a run, and runs of the three
-             builds interleaved round-robin; reported: best round (and the
-             median round) in ns per evaluation.
+             builds interleaved round-robin (RUNS times); reported: best
+             round (and the median round) in ns per evaluation.
   * OpenSim  4.6 Python API: the same model built by build_model() of
              tests/reference/opensim_wrapping.py (PinJoint about ground z,
              PathSpring whose GeometryPath carries one WrapSphere /
              WrapCylinder of length 10, quadrant "all", method hybrid).  Per
              call: coord.setValue(s, q, False); realizePosition;
              getLength; computeMomentArm, with q stepping through the same
-             ring so the path is recomputed every call; OSIM_BLOCKS passes
-             over each ring.  Reported in microseconds: the median over all
-             calls, and the "ring mean" (mean over the ring's states of each
-             state's median), which keeps the ring's mix of wrapping and
-             straight states as sinew's ring mean does.  The Python/SWIG overhead is estimated
-             by the same loop with the four API calls replaced by four
-             s.getTime() calls (a trivial bound method), and OpenSim is also
-             reported with that median subtracted.
+             ring so the path is recomputed every call.  A round is
+             OSIM_PASSES passes over each ring (>= 3000 calls), and the
+             OpenSim rounds are interleaved with the sinew harness runs so
+             both sides sample the same spells of machine load.  Reported,
+             for the best (and worst) round, in microseconds: the median
+             over the round's calls, and the "ring mean" (mean over the
+             ring's states of each state's median), which keeps the ring's
+             mix of wrapping and straight states as sinew's ring mean does.
+             The Python/SWIG overhead is estimated by the same loop with the
+             four API calls replaced by four s.getTime() calls (a trivial
+             bound method; its best round's median), and OpenSim is also
+             reported with that subtracted.
 
 Two rings of states (qdot = 1.3 everywhere; outputs do not depend on it):
   ring   q_k = -pi + 2 pi k / 1023, k = 0..1023: wrapping and straight states
@@ -89,7 +93,7 @@ RING = 1024
 QDOT = 1.3
 PASSES = 1000          # passes over the ring per timed round (~1M calls)
 ROUNDS_PER_RUN = 3     # rounds per variant inside one harness run
-RUNS = 7               # rounds of (one harness run per build, one OpenSim round)
+RUNS = 9               # rounds of (one harness run per build, one OpenSim round)
 OSIM_WARMUP_PASSES = 1  # untimed passes over each ring first
 OSIM_PASSES = 3         # passes over the ring per kind per round (3072 calls)
 LENGTH_TOL = 1e-12     # sinew vs closed form
