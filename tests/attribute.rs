@@ -63,7 +63,7 @@ macro_rules! against_sympy {
             let qd = nums(&p["qd"]);
             let x = [q[0], q[1], qd[0], qd[1]];
             let c = <$ty>::prepare(&params);
-            let xd = <$ty>::rhs(0.0, &x, &c).unwrap();
+            let xd = <$ty>::rhs(0.0, &x, &[], &c).unwrap();
             for (a, b) in xd[2..].iter().zip(nums(&p["qdd"])) {
                 assert!(close(*a, b), "{} qdd {a} vs {b}", $name);
             }
@@ -100,11 +100,11 @@ fn double_pendulum_by_attribute_matches_sympy() {
 fn inline_model_runs() {
     // A free particle on a zero-length spring: q̈ = −(k/m) q.
     let c = PlanarSpring::prepare(&PlanarSpring::DEFAULTS);
-    let xd = PlanarSpring::rhs(0.0, &PlanarSpring::INITIAL_STATE, &c).unwrap();
+    let xd = PlanarSpring::rhs(0.0, &PlanarSpring::INITIAL_STATE, &[], &c).unwrap();
     assert_eq!(xd[1], 0.5);
     assert!((xd[2] + 4.0).abs() < 1e-12);
     assert_eq!(
-        PlanarSpring::outputs(&PlanarSpring::INITIAL_STATE, &c).unwrap(),
+        PlanarSpring::outputs(&PlanarSpring::INITIAL_STATE, &[], &c).unwrap(),
         [1.0]
     );
     assert_eq!(<PlanarSpring as sinew::System>::NAME, "planar_spring");

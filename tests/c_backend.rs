@@ -26,20 +26,23 @@ fn harness(p: &Program) -> String {
         .iter()
         .map(|c| format!("{:?}", c.1))
         .chain(p.coordinates.iter().map(|c| format!("{:?}", c.2)))
+        .chain(p.states.iter().map(|z| format!("{:?}", z.1)))
         .collect();
+    let u: String = p.inputs.iter().map(|(_, d)| format!("{d:?}, ")).collect();
     format!(
         r#"#include <stdio.h>
 #include "{n}.h"
 int main(void) {{
     const double p[{up}_NP + 1] = {{{defaults}0.0}};
+    const double u[{up}_NU + 1] = {{{u}0.0}};
     const double x[{up}_NX] = {{{x}}};
     double c[{up}_NC + 1], m[{up}_NQ * {up}_NQ], f[{up}_NQ], xd[{up}_NX], y[{up}_NY + 1], e;
     int i, rc = 0;
     {n}_prepare(p, c);
     rc |= {n}_mass_matrix(x, c, m);
-    rc |= {n}_forcing(x, x + {up}_NQ, c, f);
-    rc |= {n}_rhs(0.0, x, c, xd);
-    rc |= {n}_outputs(x, c, y);
+    rc |= {n}_forcing(x, u, c, f);
+    rc |= {n}_rhs(0.0, x, u, c, xd);
+    rc |= {n}_outputs(x, u, c, y);
     rc |= {n}_energy(x, c, &e);
     for (i = 0; i < {up}_NX; ++i) printf("%.17g\n", xd[i]);
     printf("%.17g\n", e);
@@ -118,6 +121,7 @@ fn example_models_compile_as_strict_c99_and_cpp17() {
         "rigid_body_3d",
         "elbow_wrap",
         "sphere_muscle_wrapped",
+        "driven_pendulum",
     ] {
         check(
             name,
@@ -303,7 +307,7 @@ int main(void) {
     printf("%d\n", spring_energy(finite, c, &e));
     printf("%.17g\n", e);
     printf("%d\n", spring_energy(huge, c, &e));
-    printf("%d\n", spring_rhs(0.0, huge, c, xd));
+    printf("%d\n", spring_rhs(0.0, huge, NULL, c, xd));
     return 0;
 }
 "#;
@@ -340,13 +344,19 @@ fn tape_values(program: &Program) -> Vec<f64> {
     let mut c = vec![0.0; program.nc];
     tape.run(Kind::Prepare, &[], &[], &[], &p, &mut c, &mut regs)
         .unwrap();
-    let q: Vec<f64> = program.coordinates.iter().map(|c| c.1).collect();
-    let qd: Vec<f64> = program.coordinates.iter().map(|c| c.2).collect();
-    let mut xd = vec![0.0; 2 * program.nq];
-    tape.run(Kind::Rhs, &q, &qd, &c, &[], &mut xd, &mut regs)
+    let x: Vec<f64> = program
+        .coordinates
+        .iter()
+        .map(|c| c.1)
+        .chain(program.coordinates.iter().map(|c| c.2))
+        .chain(program.states.iter().map(|z| z.1))
+        .collect();
+    let u: Vec<f64> = program.inputs.iter().map(|u| u.1).collect();
+    let mut xd = vec![0.0; program.nx()];
+    tape.run_state(Kind::Rhs, &x, &u, &c, &[], &mut xd, &mut regs)
         .unwrap();
     let mut e = [0.0];
-    tape.run(Kind::Energy, &q, &qd, &c, &[], &mut e, &mut regs)
+    tape.run_state(Kind::Energy, &x, &u, &c, &[], &mut e, &mut regs)
         .unwrap();
     xd.push(e[0]);
     xd
@@ -363,6 +373,7 @@ fn the_c_equals_the_tape_bit_for_bit_without_contraction_and_to_1e_12_with_it() 
         "double_pendulum",
         "rigid_body_3d",
         "kitchen_sink",
+        "driven_pendulum",
     ] {
         let dir = std::env::temp_dir().join(format!("sinew-c-fma-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -443,6 +454,7 @@ fn trap_harness(p: &Program, samples: usize) -> String {
         .iter()
         .map(|(_, d)| format!("{d:?}, "))
         .collect();
+    let inputs: String = p.inputs.iter().map(|(_, d)| format!("{d:?}, ")).collect();
     format!(
         r#"#define _GNU_SOURCE
 #include <fenv.h>
@@ -451,18 +463,20 @@ fn trap_harness(p: &Program, samples: usize) -> String {
 #include "{n}.h"
 int main(void) {{
     const double p[{up}_NP + 1] = {{{defaults}0.0}};
-    double x[{up}_NX], c[{up}_NC + 1], xd[{up}_NX], y[{up}_NY + 1];
+    const double u[{up}_NU + 1] = {{{inputs}0.0}};
+    double x[{up}_NX + 1], c[{up}_NC + 1], xd[{up}_NX + 1], y[{up}_NY + 1];
     long k, ok = 0;
     int i;
     {n}_prepare(p, c);
     feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
     for (k = 0; k <= {samples}; ++k) {{
         for (i = 0; i < {up}_NQ; ++i) {{
-            double u = k == 0 ? 0.5 : fmod(k * (0.6180339887498949 + 0.41421356 * i), 1.0);
-            x[i] = -3.141592653589793 + 6.283185307179586 * u;
+            double w = k == 0 ? 0.5 : fmod(k * (0.6180339887498949 + 0.41421356 * i), 1.0);
+            x[i] = -3.141592653589793 + 6.283185307179586 * w;
             x[{up}_NQ + i] = 0.3 - 0.2 * i;
         }}
-        if ({n}_rhs(0.0, x, c, xd) == 0 && {n}_outputs(x, c, y) == 0) ++ok;
+        for (i = 2 * {up}_NQ; i < {up}_NX; ++i) x[i] = fmod(k * 0.7548776662466927, 1.0);
+        if ({n}_rhs(0.0, x, u, c, xd) == 0 && {n}_outputs(x, u, c, y) == 0) ++ok;
     }}
     printf("%ld\n", ok);
     return 0;

@@ -81,13 +81,12 @@ macro_rules! check_model {
             let p: [f64; $np] = pt.params.clone().try_into().unwrap();
             let x: [f64; NX] = pt.x.clone().try_into().unwrap();
             let q: [f64; $nq] = x[..$nq].try_into().unwrap();
-            let qd: [f64; $nq] = x[$nq..].try_into().unwrap();
             let cr = <$ty>::prepare(&p);
             let m = <$ty>::mass_matrix(&q, &cr).unwrap();
-            let f = <$ty>::forcing(&q, &qd, &cr).unwrap();
-            let xd = <$ty>::rhs(0.0, &x, &cr).unwrap();
+            let f = <$ty>::forcing(&x, &[], &cr).unwrap();
+            let xd = <$ty>::rhs(0.0, &x, &[], &cr).unwrap();
             let e = <$ty>::energy(&x, &cr).unwrap();
-            let y = <$ty>::outputs(&x, &cr).unwrap();
+            let y = <$ty>::outputs(&x, &[], &cr).unwrap();
             let mut cc = [0.0; $nc];
             let (mut mc, mut fc, mut xdc, mut yc) =
                 ([0.0; $nq * $nq], [0.0; $nq], [0.0; NX], [0.0; $ny]);
@@ -96,11 +95,23 @@ macro_rules! check_model {
                 c::$prep(p.as_ptr(), cc.as_mut_ptr());
                 assert_eq!(c::$mm(q.as_ptr(), cc.as_ptr(), mc.as_mut_ptr()), 0);
                 assert_eq!(
-                    c::$fo(q.as_ptr(), qd.as_ptr(), cc.as_ptr(), fc.as_mut_ptr()),
+                    c::$fo(x.as_ptr(), std::ptr::null(), cc.as_ptr(), fc.as_mut_ptr()),
                     0
                 );
-                assert_eq!(c::$rhs(0.0, x.as_ptr(), cc.as_ptr(), xdc.as_mut_ptr()), 0);
-                assert_eq!(c::$out(x.as_ptr(), cc.as_ptr(), yc.as_mut_ptr()), 0);
+                assert_eq!(
+                    c::$rhs(
+                        0.0,
+                        x.as_ptr(),
+                        std::ptr::null(),
+                        cc.as_ptr(),
+                        xdc.as_mut_ptr()
+                    ),
+                    0
+                );
+                assert_eq!(
+                    c::$out(x.as_ptr(), std::ptr::null(), cc.as_ptr(), yc.as_mut_ptr()),
+                    0
+                );
                 let mut e = 0.0;
                 assert_eq!(c::$en(x.as_ptr(), cc.as_ptr(), &mut e), 0);
                 e
@@ -216,12 +227,20 @@ fn singular_mass_matrix_is_an_error_code_not_a_nan() {
     let cr = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
     let x = [0.0, 0.3, 0.1, 0.1];
     assert_eq!(
-        SphereMuscle::rhs(0.0, &x, &cr),
+        SphereMuscle::rhs(0.0, &x, &[], &cr),
         Err(sinew::Error::SingularMassMatrix)
     );
     let mut xd = [0.0; 4];
     // SAFETY: arrays of the header's sizes.
-    let code = unsafe { c::sphere_muscle_rhs(0.0, x.as_ptr(), cr.as_ptr(), xd.as_mut_ptr()) };
+    let code = unsafe {
+        c::sphere_muscle_rhs(
+            0.0,
+            x.as_ptr(),
+            std::ptr::null(),
+            cr.as_ptr(),
+            xd.as_mut_ptr(),
+        )
+    };
     assert_eq!(code, 1);
 }
 
@@ -268,12 +287,14 @@ fn non_finite_input_is_an_error_code() {
     let cr = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
     let x = [1.0, f64::NAN, 0.1, 0.1];
     assert_eq!(
-        SphereMuscle::rhs(0.0, &x, &cr),
+        SphereMuscle::rhs(0.0, &x, &[], &cr),
         Err(sinew::Error::NonFinite)
     );
     let mut y = [0.0; 1];
     // SAFETY: arrays of the header's sizes.
-    let code = unsafe { c::sphere_muscle_outputs(x.as_ptr(), cr.as_ptr(), y.as_mut_ptr()) };
+    let code = unsafe {
+        c::sphere_muscle_outputs(x.as_ptr(), std::ptr::null(), cr.as_ptr(), y.as_mut_ptr())
+    };
     assert_eq!(code, 2);
 }
 
@@ -283,22 +304,29 @@ fn the_system_trait_mirrors_the_inherent_functions() {
     let mut cr = vec![0.0; <SphereMuscle as System>::NC];
     <SphereMuscle as System>::prepare(<SphereMuscle as System>::DEFAULTS, &mut cr).unwrap();
     let mut xd = [0.0; 4];
-    <SphereMuscle as System>::rhs(0.0, <SphereMuscle as System>::INITIAL_STATE, &cr, &mut xd)
-        .unwrap();
+    <SphereMuscle as System>::rhs(
+        0.0,
+        <SphereMuscle as System>::INITIAL_STATE,
+        &[],
+        &cr,
+        &mut xd,
+    )
+    .unwrap();
     let direct = SphereMuscle::rhs(
         0.0,
         &SphereMuscle::INITIAL_STATE,
+        &[],
         &SphereMuscle::prepare(&SphereMuscle::DEFAULTS),
     )
     .unwrap();
     assert_eq!(xd, direct);
     let mut short = [0.0; 3];
     assert_eq!(
-        <SphereMuscle as System>::rhs(0.0, &[0.0; 4], &cr, &mut short),
+        <SphereMuscle as System>::rhs(0.0, &[0.0; 4], &[], &cr, &mut short),
         Err(sinew::Error::WrongLength)
     );
     // SAFETY: no arguments.
-    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 2);
+    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 3);
 }
 
 #[test]
@@ -333,9 +361,9 @@ fn the_c_program_prints_what_the_rust_program_prints() {
         .collect();
     let cr = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
     let x = SphereMuscle::INITIAL_STATE;
-    let mut rust_vals: Vec<f64> = SphereMuscle::rhs(0.0, &x, &cr).unwrap().to_vec();
+    let mut rust_vals: Vec<f64> = SphereMuscle::rhs(0.0, &x, &[], &cr).unwrap().to_vec();
     rust_vals.push(SphereMuscle::energy(&x, &cr).unwrap());
-    rust_vals.push(SphereMuscle::outputs(&x, &cr).unwrap()[0]);
+    rust_vals.push(SphereMuscle::outputs(&x, &[], &cr).unwrap()[0]);
     assert_eq!(c_vals.len(), rust_vals.len(), "{text}");
     for (a, b) in c_vals.iter().zip(&rust_vals) {
         assert!(close(*a, *b, 1e-14), "C {a} vs Rust {b}");
@@ -379,7 +407,13 @@ fn the_tape_computes_what_the_generated_rust_computes() {
         // Same operations in the same order: bit-for-bit equal.
         assert_eq!(
             xd,
-            SphereMuscle::rhs(0.0, &x, &SphereMuscle::prepare(&SphereMuscle::DEFAULTS)).unwrap()
+            SphereMuscle::rhs(
+                0.0,
+                &x,
+                &[],
+                &SphereMuscle::prepare(&SphereMuscle::DEFAULTS)
+            )
+            .unwrap()
         );
     }
 }
@@ -417,7 +451,7 @@ fn every_language_function_agrees_between_tape_and_generated_rust() {
         let mut xd = [0.0; 4];
         tape.run(Kind::Rhs, &x[..2], &x[2..], &c, &[], &mut xd, &mut regs)
             .unwrap();
-        assert_eq!(xd, KitchenSink::rhs(0.0, x, &cr).unwrap(), "state {i}");
+        assert_eq!(xd, KitchenSink::rhs(0.0, x, &[], &cr).unwrap(), "state {i}");
         // And against the model's own evaluator (the DAG, not the program).
         let e = model
             .evaluate(&KitchenSink::DEFAULTS, &x[..2], &x[2..])
@@ -428,7 +462,7 @@ fn every_language_function_agrees_between_tape_and_generated_rust() {
         let mut y = [0.0; 2];
         tape.run(Kind::Outputs, &x[..2], &x[2..], &c, &[], &mut y, &mut regs)
             .unwrap();
-        assert_eq!(y, KitchenSink::outputs(x, &cr).unwrap());
+        assert_eq!(y, KitchenSink::outputs(x, &[], &cr).unwrap());
     }
 }
 
@@ -444,11 +478,12 @@ fn the_static_system_gives_the_array_functions_on_nalgebra_types() {
     let cr = D::prepare(&D::DEFAULTS);
     let xa: [f64; 4] = x.as_slice().try_into().unwrap();
     assert_eq!(
-        D::rhs_at(0.0, &x, &c).unwrap().as_slice(),
-        D::rhs(0.0, &xa, &cr).unwrap()
+        D::rhs_at(0.0, &x, &SVector::zeros(), &c)
+            .unwrap()
+            .as_slice(),
+        D::rhs(0.0, &xa, &[], &cr).unwrap()
     );
     let q = SVector::<f64, 2>::new(x[0], x[1]);
-    let qd = SVector::<f64, 2>::new(x[2], x[3]);
     let m = D::mass_matrix_at(&q, &c).unwrap();
     let ma = D::mass_matrix(&[x[0], x[1]], &cr).unwrap();
     // Row-major array, (row, column) matrix.
@@ -457,12 +492,14 @@ fn the_static_system_gives_the_array_functions_on_nalgebra_types() {
     }
     assert!(ma[1] != 0.0, "the double pendulum couples its coordinates");
     assert_eq!(
-        D::forcing_at(&q, &qd, &c).unwrap().as_slice(),
-        D::forcing(&[x[0], x[1]], &[x[2], x[3]], &cr).unwrap()
+        D::forcing_at(&x, &D::default_inputs(), &c)
+            .unwrap()
+            .as_slice(),
+        D::forcing(&xa, &[], &cr).unwrap()
     );
     assert_eq!(D::energy_at(&x, &c).unwrap(), D::energy(&xa, &cr).unwrap());
     assert_eq!(
-        D::outputs_at(&x, &c).unwrap().as_slice(),
-        D::outputs(&xa, &cr).unwrap()
+        D::outputs_at(&x, &SVector::zeros(), &c).unwrap().as_slice(),
+        D::outputs(&xa, &[], &cr).unwrap()
     );
 }

@@ -30,15 +30,14 @@ macro_rules! no_allocation {
         let c = <$ty>::prepare(&<$ty>::DEFAULTS);
         let x = <$ty>::INITIAL_STATE;
         let q: [f64; $nq] = x[..$nq].try_into().unwrap();
-        let qd: [f64; $nq] = x[$nq..].try_into().unwrap();
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         let mut acc = 0.0;
         for _ in 0..100 {
-            acc += <$ty>::rhs(0.0, &x, &c).unwrap()[0];
+            acc += <$ty>::rhs(0.0, &x, &[], &c).unwrap()[0];
             acc += <$ty>::mass_matrix(&q, &c).unwrap()[0];
-            acc += <$ty>::forcing(&q, &qd, &c).unwrap()[0];
+            acc += <$ty>::forcing(&x, &[], &c).unwrap()[0];
             acc += <$ty>::energy(&x, &c).unwrap();
-            acc += <$ty>::outputs(&x, &c)
+            acc += <$ty>::outputs(&x, &[], &c)
                 .map(|y| y.iter().sum::<f64>())
                 .unwrap();
         }

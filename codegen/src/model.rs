@@ -110,6 +110,12 @@ pub struct Model {
     pub file: String,
     pub arena: Arena,
     pub coordinates: Vec<Coordinate>,
+    /// First-order states z (x = [q; q̇; z]), in declaration order.
+    pub states: Vec<State>,
+    /// ż_i, one per state.
+    pub state_rates: Vec<ExprId>,
+    /// Inputs u, in declaration order.
+    pub inputs: Vec<ModelInput>,
     pub parameters: Vec<Parameter>,
     pub outputs: Vec<Output>,
     pub constraints: Vec<Constraint>,
@@ -125,6 +131,20 @@ pub struct Model {
     pub formulation_reason: String,
 }
 
+/// A first-order state of a model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    pub name: String,
+    pub initial_value: f64,
+}
+
+/// An input of a model (an excitation, a torque).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelInput {
+    pub name: String,
+    pub default: f64,
+}
+
 /// Everything [`Model::evaluate`] computes at one state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Evaluation {
@@ -135,6 +155,8 @@ pub struct Evaluation {
     pub kinetic_energy: f64,
     pub potential_energy: f64,
     pub outputs: Vec<f64>,
+    /// ż, the first-order states' rates.
+    pub zdot: Vec<f64>,
 }
 
 /// Why a model could not be evaluated at some input.
@@ -157,6 +179,24 @@ pub enum EvalError {
 impl Model {
     pub fn nq(&self) -> usize {
         self.coordinates.len()
+    }
+
+    pub fn nz(&self) -> usize {
+        self.states.len()
+    }
+
+    pub fn nu(&self) -> usize {
+        self.inputs.len()
+    }
+
+    /// The states' initial values.
+    pub fn initial_states(&self) -> Vec<f64> {
+        self.states.iter().map(|s| s.initial_value).collect()
+    }
+
+    /// The inputs' default values.
+    pub fn default_inputs(&self) -> Vec<f64> {
+        self.inputs.iter().map(|u| u.default).collect()
     }
 
     pub fn default_params(&self) -> Vec<f64> {
@@ -204,6 +244,7 @@ impl Model {
         roots.push(self.kinetic_energy);
         roots.push(self.potential_energy);
         roots.extend(self.outputs.iter().map(|o| o.expr));
+        roots.extend(&self.state_rates);
         let mut croots = Vec::new();
         for c in &self.constraints {
             croots.push(c.expr);
@@ -213,6 +254,8 @@ impl Model {
             n: self.nq(),
             np: self.parameters.len(),
             ny: self.outputs.len(),
+            z0: self.initial_states(),
+            u0: self.default_inputs(),
             main: Evaluator::new(&self.arena, &roots),
             constraints: Evaluator::new(&self.arena, &croots),
             constraint_info: self
@@ -223,7 +266,8 @@ impl Model {
         }
     }
 
-    /// Evaluates everything at one state (a convenience over [`Model::evaluator`]).
+    /// Evaluates everything at one state (a convenience over [`Model::evaluator`]),
+    /// first-order states at their initial values and inputs at their defaults.
     pub fn evaluate(&self, params: &[f64], q: &[f64], qd: &[f64]) -> Result<Evaluation, EvalError> {
         self.evaluator().evaluate(params, q, qd)
     }
@@ -235,18 +279,36 @@ pub struct ModelEvaluator {
     n: usize,
     np: usize,
     ny: usize,
+    z0: Vec<f64>,
+    u0: Vec<f64>,
     main: Evaluator,
     constraints: Evaluator,
     constraint_info: Vec<(String, CondKind)>,
 }
 
 impl ModelEvaluator {
+    /// Everything at (q, q̇), with first-order states at their initial
+    /// values and inputs at their defaults.
     pub fn evaluate(&self, params: &[f64], q: &[f64], qd: &[f64]) -> Result<Evaluation, EvalError> {
+        self.evaluate_with(params, q, qd, &self.z0, &self.u0)
+    }
+
+    /// Everything at (q, q̇, z) under inputs u.
+    pub fn evaluate_with(
+        &self,
+        params: &[f64],
+        q: &[f64],
+        qd: &[f64],
+        z: &[f64],
+        u: &[f64],
+    ) -> Result<Evaluation, EvalError> {
         let n = self.n;
         for (what, expected, got) in [
             ("parameters", self.np, params.len()),
             ("q", n, q.len()),
             ("qd", n, qd.len()),
+            ("z", self.z0.len(), z.len()),
+            ("u", self.u0.len(), u.len()),
         ] {
             if expected != got {
                 return Err(EvalError::WrongLength {
@@ -261,6 +323,8 @@ impl ModelEvaluator {
             q,
             qd,
             qdd: &[],
+            z,
+            u,
         };
         let cv = self.constraints.eval(&inputs);
         for (i, (desc, kind)) in self.constraint_info.iter().enumerate() {
@@ -277,8 +341,13 @@ impl ModelEvaluator {
         let v = self.main.eval(&inputs);
         let (m, rest) = v.split_at(n * n);
         let (f, rest) = rest.split_at(n);
-        let (t, vv, outputs) = (rest[0], rest[1], &rest[2..2 + self.ny]);
-        for (what, xs) in [("the mass matrix", m), ("the forcing", f)] {
+        let (t, vv, rest) = (rest[0], rest[1], &rest[2..]);
+        let (outputs, zdot) = rest.split_at(self.ny);
+        for (what, xs) in [
+            ("the mass matrix", m),
+            ("the forcing", f),
+            ("a state's rate", zdot),
+        ] {
             if xs.iter().any(|x| !x.is_finite()) {
                 return Err(EvalError::NonFinite(what.into()));
             }
@@ -291,6 +360,7 @@ impl ModelEvaluator {
             kinetic_energy: t,
             potential_energy: vv,
             outputs: outputs.to_vec(),
+            zdot: zdot.to_vec(),
         })
     }
 }

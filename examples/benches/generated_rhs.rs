@@ -35,7 +35,7 @@ fn rhs(c: &mut Criterion) {
         b.iter(|| {
             let mut acc = 0.0;
             for x in &xs {
-                let xd = SphereMuscle::rhs(0.0, std::hint::black_box(x), &consts).unwrap();
+                let xd = SphereMuscle::rhs(0.0, std::hint::black_box(x), &[], &consts).unwrap();
                 acc += xd[2] + xd[3];
             }
             acc
@@ -51,6 +51,7 @@ fn rhs(c: &mut Criterion) {
                     let xd = sinew_examples::sphere_muscle_libm::SphereMuscle::rhs(
                         0.0,
                         std::hint::black_box(x),
+                        &[],
                         &libm,
                     )
                     .unwrap();
@@ -65,7 +66,7 @@ fn rhs(c: &mut Criterion) {
             let mut acc = 0.0;
             for x in &xs {
                 let consts = SphereMuscle::prepare(std::hint::black_box(&p));
-                let xd = SphereMuscle::rhs(0.0, std::hint::black_box(x), &consts).unwrap();
+                let xd = SphereMuscle::rhs(0.0, std::hint::black_box(x), &[], &consts).unwrap();
                 acc += xd[2] + xd[3];
             }
             acc
@@ -76,9 +77,8 @@ fn rhs(c: &mut Criterion) {
             let mut acc = 0.0;
             for x in &xs {
                 let q = [x[0], x[1]];
-                let qd = [x[2], x[3]];
                 let m = SphereMuscle::mass_matrix(std::hint::black_box(&q), &consts).unwrap();
-                let f = SphereMuscle::forcing(&q, &qd, &consts).unwrap();
+                let f = SphereMuscle::forcing(x, &[], &consts).unwrap();
                 acc += m[3] + f[1];
             }
             acc
@@ -99,7 +99,7 @@ fn wrapped(c: &mut Criterion) {
         b.iter(|| {
             let mut acc = 0.0;
             for x in &xs {
-                let xd = ElbowWrap::rhs(0.0, std::hint::black_box(x), &consts).unwrap();
+                let xd = ElbowWrap::rhs(0.0, std::hint::black_box(x), &[], &consts).unwrap();
                 acc += xd[2] + xd[3];
             }
             acc
@@ -109,7 +109,7 @@ fn wrapped(c: &mut Criterion) {
         b.iter(|| {
             let mut acc = 0.0;
             for x in &xs {
-                let y = ElbowWrap::outputs(std::hint::black_box(x), &consts).unwrap();
+                let y = ElbowWrap::outputs(std::hint::black_box(x), &[], &consts).unwrap();
                 acc += y[1] + y[5];
             }
             acc

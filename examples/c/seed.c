@@ -20,7 +20,7 @@ int main(void)
         return 1;
     }
     sphere_muscle_prepare(p, c);
-    if (sphere_muscle_rhs(0.0, x, c, xdot) != SPHERE_MUSCLE_OK || sphere_muscle_outputs(x, c, y) != SPHERE_MUSCLE_OK) {
+    if (sphere_muscle_rhs(0.0, x, NULL, c, xdot) != SPHERE_MUSCLE_OK || sphere_muscle_outputs(x, NULL, c, y) != SPHERE_MUSCLE_OK) {
         fprintf(stderr, "evaluation failed\n");
         return 1;
     }

@@ -33,10 +33,16 @@ pub mod c {
                 pub fn $abi() -> u32;
                 pub fn $prepare(p: *const f64, c: *mut f64);
                 pub fn $mass(q: *const f64, c: *const f64, m: *mut f64) -> i32;
-                pub fn $forcing(q: *const f64, qd: *const f64, c: *const f64, f: *mut f64) -> i32;
-                pub fn $rhs(t: f64, x: *const f64, c: *const f64, xdot: *mut f64) -> i32;
+                pub fn $forcing(x: *const f64, u: *const f64, c: *const f64, f: *mut f64) -> i32;
+                pub fn $rhs(
+                    t: f64,
+                    x: *const f64,
+                    u: *const f64,
+                    c: *const f64,
+                    xdot: *mut f64,
+                ) -> i32;
                 pub fn $energy(x: *const f64, c: *const f64, e: *mut f64) -> i32;
-                pub fn $outputs(x: *const f64, c: *const f64, y: *mut f64) -> i32;
+                pub fn $outputs(x: *const f64, u: *const f64, c: *const f64, y: *mut f64) -> i32;
                 pub fn $check(p: *const f64, violated: *mut i32) -> i32;
             }
         };

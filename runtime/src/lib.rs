@@ -17,7 +17,7 @@
 //! let opts = sinew::integrate::Options { rtol: 1e-12, atol: 1e-12, ..Default::default() };
 //! sinew::integrate::dop853(
 //!     |_t, x: &[f64], xd: &mut [f64]| {
-//!         xd.copy_from_slice(&Oscillator::rhs(0.0, &[x[0], x[1]], &c)?);
+//!         xd.copy_from_slice(&Oscillator::rhs(0.0, &[x[0], x[1]], &[], &c)?);
 //!         Ok::<(), sinew::Error>(())
 //!     },
 //!     0.0,
@@ -56,19 +56,19 @@
 //!     const INITIAL_STATE: &'static [f64] = &[1.0, 0.0];
 //!     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), Error> { c[0] = p[0]; Ok(()) }
 //!     fn mass_matrix(_q: &[f64], _c: &[f64], m: &mut [f64]) -> Result<(), Error> { m[0] = 1.0; Ok(()) }
-//!     fn forcing(q: &[f64], _qd: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), Error> { f[0] = -c[0] * q[0]; Ok(()) }
-//!     fn rhs(_t: f64, x: &[f64], c: &[f64], xd: &mut [f64]) -> Result<(), Error> {
+//!     fn forcing(x: &[f64], _u: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), Error> { f[0] = -c[0] * x[0]; Ok(()) }
+//!     fn rhs(_t: f64, x: &[f64], _u: &[f64], c: &[f64], xd: &mut [f64]) -> Result<(), Error> {
 //!         xd[0] = x[1];
 //!         xd[1] = -c[0] * x[0];
 //!         Ok(())
 //!     }
 //!     fn energy(x: &[f64], c: &[f64]) -> Result<f64, Error> { Ok(0.5 * x[1] * x[1] + 0.5 * c[0] * x[0] * x[0]) }
-//!     fn outputs(_x: &[f64], _c: &[f64], _y: &mut [f64]) -> Result<(), Error> { Ok(()) }
+//!     fn outputs(_x: &[f64], _u: &[f64], _c: &[f64], _y: &mut [f64]) -> Result<(), Error> { Ok(()) }
 //! }
 //! let mut c = [0.0];
 //! Spring::prepare(Spring::DEFAULTS, &mut c).unwrap();
 //! let mut xd = [0.0; 2];
-//! Spring::rhs(0.0, Spring::INITIAL_STATE, &c, &mut xd).unwrap();
+//! Spring::rhs(0.0, Spring::INITIAL_STATE, &[], &c, &mut xd).unwrap();
 //! assert_eq!(xd, [0.0, -4.0]);
 //! ```
 
@@ -103,7 +103,7 @@ use std::fmt;
 /// }
 ///
 /// let c = Pendulum::prepare(&Pendulum::DEFAULTS);
-/// let xdot = Pendulum::rhs(0.0, &[0.0, 0.0], &c).unwrap();
+/// let xdot = Pendulum::rhs(0.0, &[0.0, 0.0], &[], &c).unwrap();
 /// // q̈ = −(g/l) cos q at q = 0
 /// assert!((xdot[1] + 9.81).abs() < 1e-12);
 /// assert_eq!(Pendulum::PARAMETERS, ["l", "m", "g"]);
@@ -155,12 +155,21 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// A model's equations of motion M(q) q̈ = f(q, q̇) with its names and
-/// defaults. Slices have the lengths the consts give: `p` NP, `c` NC,
-/// `q`/`qd` NQ, `x` 2·NQ (= [q; q̇]), `m` NQ·NQ row-major, `y` NY.
+/// A model's equations of motion M(q) q̈ = f(q, q̇, z, u) and first-order
+/// states ż = g(q, q̇, z, u), with its names and defaults. Slices have the
+/// lengths the consts give: `p` NP, `c` NC, `q` NQ, `x` 2·NQ + NZ
+/// (= [q; q̇; z]), `u` NU, `m` NQ·NQ row-major, `y` NY.
 pub trait System {
     const NAME: &'static str;
     const NQ: usize;
+    /// First-order states (an activation, a fiber length), after q and q̇.
+    const NZ: usize = 0;
+    /// Inputs (excitations, torques).
+    const NU: usize = 0;
+    const STATES: &'static [&'static str] = &[];
+    const INPUTS: &'static [&'static str] = &[];
+    /// The inputs' default values.
+    const INPUT_DEFAULTS: &'static [f64] = &[];
     const NP: usize;
     /// Number of parameter-only constants computed by `prepare`.
     const NC: usize;
@@ -183,10 +192,11 @@ pub trait System {
     /// check the parameters first ([`Error::InvalidParameters`]).
     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), Error>;
     fn mass_matrix(q: &[f64], c: &[f64], m: &mut [f64]) -> Result<(), Error>;
-    fn forcing(q: &[f64], qd: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), Error>;
-    /// ẋ = [q̇; M⁻¹ f].
-    fn rhs(t: f64, x: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), Error>;
+    /// f(x, u), with M q̈ = f.
+    fn forcing(x: &[f64], u: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), Error>;
+    /// ẋ = [q̇; M⁻¹ f; ż].
+    fn rhs(t: f64, x: &[f64], u: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), Error>;
     /// T + V.
     fn energy(x: &[f64], c: &[f64]) -> Result<f64, Error>;
-    fn outputs(x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), Error>;
+    fn outputs(x: &[f64], u: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), Error>;
 }

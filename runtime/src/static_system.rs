@@ -9,8 +9,9 @@ use nalgebra::{SMatrix, SVector};
 use crate::{Error, System};
 
 /// A [`System`] whose sizes are known at compile time: `NQ` coordinates,
-/// `NX = 2·NQ` states, `NP` parameters, `NC` prepared constants and `NY`
-/// outputs. Every function is provided on top of the slice functions.
+/// `NX = 2·NQ + NZ` states, `NU` inputs, `NP` parameters, `NC` prepared
+/// constants and `NY` outputs. Every function is provided on top of the
+/// slice functions.
 ///
 /// ```
 /// use sinew::StaticSystem;
@@ -32,7 +33,7 @@ use crate::{Error, System};
 ///
 /// let c = Pendulum::constants(&Pendulum::default_parameters())?;
 /// let x = SVector::<f64, 2>::new(0.0, 0.0);
-/// let xdot = Pendulum::rhs_at(0.0, &x, &c)?;
+/// let xdot = Pendulum::rhs_at(0.0, &x, &SVector::zeros(), &c)?;
 /// assert!((xdot[1] + 9.81).abs() < 1e-12); // q̈ = −g/l at q = 0
 /// let m = Pendulum::mass_matrix_at(&SVector::<f64, 1>::new(0.0), &c)?;
 /// assert_eq!(m[(0, 0)], 2.0);
@@ -44,6 +45,7 @@ use crate::{Error, System};
 pub trait StaticSystem<
     const NQ: usize,
     const NX: usize,
+    const NU: usize,
     const NP: usize,
     const NC: usize,
     const NY: usize,
@@ -79,25 +81,37 @@ pub trait StaticSystem<
         Ok(m)
     }
 
-    /// f(q, q̇), with M q̈ = f.
+    /// The inputs' defaults.
+    fn default_inputs() -> SVector<f64, NU> {
+        SVector::from_column_slice(Self::INPUT_DEFAULTS)
+    }
+
+    /// f(x, u), with M q̈ = f.
     fn forcing_at(
-        q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
         c: &SVector<f64, NC>,
     ) -> Result<SVector<f64, NQ>, Error> {
         let mut f = SVector::<f64, NQ>::zeros();
-        Self::forcing(q.as_slice(), qd.as_slice(), c.as_slice(), f.as_mut_slice())?;
+        Self::forcing(x.as_slice(), u.as_slice(), c.as_slice(), f.as_mut_slice())?;
         Ok(f)
     }
 
-    /// ẋ = [q̇; M⁻¹ f].
+    /// ẋ = [q̇; M⁻¹ f; ż].
     fn rhs_at(
         t: f64,
         x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
         c: &SVector<f64, NC>,
     ) -> Result<SVector<f64, NX>, Error> {
         let mut xdot = SVector::<f64, NX>::zeros();
-        Self::rhs(t, x.as_slice(), c.as_slice(), xdot.as_mut_slice())?;
+        Self::rhs(
+            t,
+            x.as_slice(),
+            u.as_slice(),
+            c.as_slice(),
+            xdot.as_mut_slice(),
+        )?;
         Ok(xdot)
     }
 
@@ -107,9 +121,13 @@ pub trait StaticSystem<
     }
 
     /// The named outputs.
-    fn outputs_at(x: &SVector<f64, NX>, c: &SVector<f64, NC>) -> Result<SVector<f64, NY>, Error> {
+    fn outputs_at(
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        c: &SVector<f64, NC>,
+    ) -> Result<SVector<f64, NY>, Error> {
         let mut y = SVector::<f64, NY>::zeros();
-        Self::outputs(x.as_slice(), c.as_slice(), y.as_mut_slice())?;
+        Self::outputs(x.as_slice(), u.as_slice(), c.as_slice(), y.as_mut_slice())?;
         Ok(y)
     }
 }

@@ -156,9 +156,10 @@ int sphere_muscle_mass_matrix(const double *SPHERE_MUSCLE_RESTRICT q, const doub
     return SPHERE_MUSCLE_OK;
 }
 
-int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT q, const double *SPHERE_MUSCLE_RESTRICT qd, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT f) {
+int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT f) {
+    (void)u;
     double t0, t1, t2, t3;
-    sphere_muscle_sincos2(q[0], q[1], &t0, &t1, &t2, &t3);
+    sphere_muscle_sincos2(x[0], x[1], &t0, &t1, &t2, &t3);
     const double t4 = c[1] * t0 * t3;
     const double t5 = c[1] * t0 * t2;
     const double t6 = c[1] * t1;
@@ -175,8 +176,8 @@ int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT q, const double *
     const double t17 = 1.0 / t16;
     const double t18 = 1.0 / t11;
     const double t19 = c[8] + t11 + t16;
-    f[0] = c[1] * (c[9] * t0 * t1 * (qd[1] * qd[1]) + c[10] * t19 * (t17 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14) + t18 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
-    f[1] = c[1] * t0 * (c[11] * t1 * qd[0] * qd[1] + c[10] * t19 * (t17 * (t3 * t13 - t2 * t12) + t18 * (t3 * t8 - t2 * t7)));
+    f[0] = c[1] * (c[9] * t0 * t1 * (x[3] * x[3]) + c[10] * t19 * (t17 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14) + t18 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
+    f[1] = c[1] * t0 * (c[11] * t1 * x[2] * x[3] + c[10] * t19 * (t17 * (t3 * t13 - t2 * t12) + t18 * (t3 * t8 - t2 * t7)));
     for (int i = 0; i < 2; ++i) {
         if (!isfinite(f[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
@@ -185,7 +186,8 @@ int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT q, const double *
     return SPHERE_MUSCLE_OK;
 }
 
-int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT xdot) {
+int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT xdot) {
+    (void)u;
     (void)t;
     double t0, t1, t2, t3;
     sphere_muscle_sincos2(x[0], x[1], &t0, &t1, &t2, &t3);
@@ -251,7 +253,8 @@ int sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *S
     return SPHERE_MUSCLE_OK;
 }
 
-int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT y) {
+int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT y) {
+    (void)u;
     double t0, t1, t2, t3;
     sphere_muscle_sincos2(x[0], x[1], &t0, &t1, &t2, &t3);
     const double t4 = c[1] * t0 * t3;

@@ -13,9 +13,9 @@ use sinew_codegen::optimize::{Kind, Program};
 /// return codes.
 pub trait Functions {
     fn prepare(&mut self, p: &[f64], c: &mut [f64]) -> Result<(), i32>;
-    fn rhs(&mut self, x: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), i32>;
+    fn rhs(&mut self, x: &[f64], u: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), i32>;
     fn energy(&mut self, x: &[f64], c: &[f64]) -> Result<f64, i32>;
-    fn outputs(&mut self, x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), i32>;
+    fn outputs(&mut self, x: &[f64], u: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), i32>;
 }
 
 /// The backend `name` for `program`.
@@ -24,7 +24,6 @@ pub fn load(name: &str, program: &Program) -> Result<Box<dyn Functions>, String>
         "tape" => Ok(Box::new(TapeFunctions {
             tape: Tape::new(program),
             regs: Registers::default(),
-            nq: program.nq,
         })),
         "c" => Ok(Box::new(CFunctions::build(program)?)),
         other => Err(format!("--backend must be tape or c, not `{other}`")),
@@ -34,7 +33,6 @@ pub fn load(name: &str, program: &Program) -> Result<Box<dyn Functions>, String>
 struct TapeFunctions {
     tape: Tape,
     regs: Registers,
-    nq: usize,
 }
 
 impl Functions for TapeFunctions {
@@ -42,33 +40,30 @@ impl Functions for TapeFunctions {
         self.tape
             .run(Kind::Prepare, &[], &[], &[], p, c, &mut self.regs)
     }
-    fn rhs(&mut self, x: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), i32> {
-        let (q, qd) = x.split_at(self.nq);
+    fn rhs(&mut self, x: &[f64], u: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), i32> {
         self.tape
-            .run(Kind::Rhs, q, qd, c, &[], xdot, &mut self.regs)
+            .run_state(Kind::Rhs, x, u, c, &[], xdot, &mut self.regs)
     }
     fn energy(&mut self, x: &[f64], c: &[f64]) -> Result<f64, i32> {
-        let (q, qd) = x.split_at(self.nq);
         let mut e = [0.0];
         self.tape
-            .run(Kind::Energy, q, qd, c, &[], &mut e, &mut self.regs)?;
+            .run_state(Kind::Energy, x, &[], c, &[], &mut e, &mut self.regs)?;
         if e[0].is_finite() {
             Ok(e[0])
         } else {
             Err(sinew_codegen::optimize::CODE_NON_FINITE)
         }
     }
-    fn outputs(&mut self, x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), i32> {
-        let (q, qd) = x.split_at(self.nq);
+    fn outputs(&mut self, x: &[f64], u: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), i32> {
         self.tape
-            .run(Kind::Outputs, q, qd, c, &[], y, &mut self.regs)
+            .run_state(Kind::Outputs, x, u, c, &[], y, &mut self.regs)
     }
 }
 
 type PrepareFn = unsafe extern "C" fn(*const f64, *mut f64);
-type RhsFn = unsafe extern "C" fn(f64, *const f64, *const f64, *mut f64) -> i32;
+type RhsFn = unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64) -> i32;
 type EnergyFn = unsafe extern "C" fn(*const f64, *const f64, *mut f64) -> i32;
-type OutputsFn = unsafe extern "C" fn(*const f64, *const f64, *mut f64) -> i32;
+type OutputsFn = unsafe extern "C" fn(*const f64, *const f64, *const f64, *mut f64) -> i32;
 type AbiFn = unsafe extern "C" fn() -> u32;
 
 /// The generated C, compiled into a shared library and loaded. The slices
@@ -79,7 +74,8 @@ struct CFunctions {
     rhs: RhsFn,
     energy: EnergyFn,
     outputs: OutputsFn,
-    sizes: (usize, usize, usize, usize),
+    /// (np, nc, nx, ny, nu)
+    sizes: (usize, usize, usize, usize, usize),
     // Keeps the code of the function pointers above mapped.
     _library: libloading::Library,
 }
@@ -122,7 +118,7 @@ impl CFunctions {
                 rhs: get(&lib, &symbol("rhs"))?,
                 energy: get(&lib, &symbol("energy"))?,
                 outputs: get(&lib, &symbol("outputs"))?,
-                sizes: (program.np, program.nc, 2 * program.nq, program.ny),
+                sizes: (program.np, program.nc, program.nx(), program.ny, program.nu),
                 _library: lib,
             })
         }
@@ -217,27 +213,28 @@ fn host_triple() -> String {
 
 impl Functions for CFunctions {
     fn prepare(&mut self, p: &[f64], c: &mut [f64]) -> Result<(), i32> {
-        let (np, nc, _, _) = self.sizes;
+        let (np, nc, ..) = self.sizes;
         Self::assert_lengths(&[("p", p.len(), np), ("c", c.len(), nc)]);
         // SAFETY: p and c have the lengths the header gives.
         unsafe { (self.prepare)(p.as_ptr(), c.as_mut_ptr()) };
         Ok(())
     }
-    fn rhs(&mut self, x: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), i32> {
-        let (_, nc, nx, _) = self.sizes;
+    fn rhs(&mut self, x: &[f64], u: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), i32> {
+        let (_, nc, nx, _, nu) = self.sizes;
         Self::assert_lengths(&[
             ("x", x.len(), nx),
+            ("u", u.len(), nu),
             ("c", c.len(), nc),
             ("xdot", xdot.len(), nx),
         ]);
         // SAFETY: as above.
-        match unsafe { (self.rhs)(0.0, x.as_ptr(), c.as_ptr(), xdot.as_mut_ptr()) } {
+        match unsafe { (self.rhs)(0.0, x.as_ptr(), u.as_ptr(), c.as_ptr(), xdot.as_mut_ptr()) } {
             0 => Ok(()),
             code => Err(code),
         }
     }
     fn energy(&mut self, x: &[f64], c: &[f64]) -> Result<f64, i32> {
-        let (_, nc, nx, _) = self.sizes;
+        let (_, nc, nx, _, _) = self.sizes;
         Self::assert_lengths(&[("x", x.len(), nx), ("c", c.len(), nc)]);
         // SAFETY: as above.
         let mut e = 0.0;
@@ -246,11 +243,16 @@ impl Functions for CFunctions {
             code => Err(code),
         }
     }
-    fn outputs(&mut self, x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), i32> {
-        let (_, nc, nx, ny) = self.sizes;
-        Self::assert_lengths(&[("x", x.len(), nx), ("c", c.len(), nc), ("y", y.len(), ny)]);
+    fn outputs(&mut self, x: &[f64], u: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), i32> {
+        let (_, nc, nx, ny, nu) = self.sizes;
+        Self::assert_lengths(&[
+            ("x", x.len(), nx),
+            ("u", u.len(), nu),
+            ("c", c.len(), nc),
+            ("y", y.len(), ny),
+        ]);
         // SAFETY: as above.
-        match unsafe { (self.outputs)(x.as_ptr(), c.as_ptr(), y.as_mut_ptr()) } {
+        match unsafe { (self.outputs)(x.as_ptr(), u.as_ptr(), c.as_ptr(), y.as_mut_ptr()) } {
             0 => Ok(()),
             code => Err(code),
         }

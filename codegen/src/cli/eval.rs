@@ -40,6 +40,10 @@ pub fn run(model: &Model) -> i32 {
 }
 
 fn numbers(v: Option<&Value>, what: &str, n: usize) -> Result<Vec<f64>, String> {
+    numbers_of(v, what, n, "coordinates")
+}
+
+fn numbers_of(v: Option<&Value>, what: &str, n: usize, of: &str) -> Result<Vec<f64>, String> {
     let Some(v) = v else {
         return Err(format!("missing \"{what}\" (an array of {n} numbers)"));
     };
@@ -48,7 +52,7 @@ fn numbers(v: Option<&Value>, what: &str, n: usize) -> Result<Vec<f64>, String> 
         .ok_or_else(|| format!("\"{what}\" must be an array of {n} numbers"))?;
     if arr.len() != n {
         return Err(format!(
-            "\"{what}\" has {} values; the model has {n} coordinates",
+            "\"{what}\" has {} values; the model has {n} {of}",
             arr.len()
         ));
     }
@@ -70,13 +74,25 @@ fn eval_line(
         .as_object()
         .ok_or("expected a JSON object {\"q\":[…], \"qd\":[…], \"params\":{…}}")?;
     for key in obj.keys() {
-        if !["q", "qd", "params"].contains(&key.as_str()) {
-            return Err(format!("unknown key \"{key}\" (expected q, qd, params)"));
+        if !["q", "qd", "z", "u", "params"].contains(&key.as_str()) {
+            return Err(format!(
+                "unknown key \"{key}\" (expected q, qd, z, u, params)"
+            ));
         }
     }
     let n = model.nq();
     let q = numbers(obj.get("q"), "q", n)?;
     let qd = numbers(obj.get("qd"), "qd", n)?;
+    // First-order states and inputs default to the initial values and the
+    // input defaults.
+    let z = match obj.get("z") {
+        None => model.initial_states(),
+        v => numbers_of(v, "z", model.nz(), "first-order states")?,
+    };
+    let u = match obj.get("u") {
+        None => model.default_inputs(),
+        v => numbers_of(v, "u", model.nu(), "inputs")?,
+    };
     let mut params = model.default_params();
     if let Some(p) = obj.get("params") {
         let p = p
@@ -95,7 +111,9 @@ fn eval_line(
                 .ok_or_else(|| format!("parameter \"{name}\" must be a number"))?;
         }
     }
-    let e = ev.evaluate(&params, &q, &qd).map_err(|e| e.to_string())?;
+    let e = ev
+        .evaluate_with(&params, &q, &qd, &z, &u)
+        .map_err(|e| e.to_string())?;
     let m: Vec<Value> = e.mass_matrix.chunks(n).map(|r| json!(r)).collect();
     let mut outputs = Map::new();
     for (o, y) in model.outputs.iter().zip(&e.outputs) {
@@ -109,7 +127,9 @@ fn eval_line(
             return Err(format!("{what} is not finite at this state"));
         }
     }
-    Ok(
-        json!({ "M": m, "f": e.forcing, "qdd": e.qdd, "T": e.kinetic_energy, "V": e.potential_energy, "outputs": outputs }),
-    )
+    let mut reply = json!({ "M": m, "f": e.forcing, "qdd": e.qdd, "T": e.kinetic_energy, "V": e.potential_energy, "outputs": outputs });
+    if model.nz() > 0 {
+        reply["zdot"] = json!(e.zdot);
+    }
+    Ok(reply)
 }

@@ -116,6 +116,8 @@ fn evaluate(model: &Model, params: &[f64], t: &[f64], x: &[Vec<f64>]) -> Vec<Fra
     }
     let ev = Evaluator::new(&model.arena, &roots);
     let n = model.nq();
+    // Positions never depend on inputs (the language refuses it).
+    let u0 = model.default_inputs();
     let last = t.len() - 1;
     let mut picks = vec![0, last / 3, 2 * last / 3, last];
     picks.dedup();
@@ -125,8 +127,10 @@ fn evaluate(model: &Model, params: &[f64], t: &[f64], x: &[Vec<f64>]) -> Vec<Fra
             let v = ev.eval(&Inputs {
                 params,
                 q: &x[i][..n],
-                qd: &x[i][n..],
+                qd: &x[i][n..2 * n],
                 qdd: &[],
+                z: &x[i][2 * n..],
+                u: &u0,
             });
             let mut k = 0;
             let mut take = |n: usize| -> &[f64] {

@@ -45,6 +45,146 @@ pub struct Args {
     /// C, compiled by the system's C compiler and loaded).
     #[arg(long, default_value = "tape")]
     pub backend: String,
+    /// Constant inputs, e.g. e_flexor=1,tau=0.5 (others keep their defaults).
+    #[arg(long)]
+    pub input: Option<String>,
+    /// Inputs over time from a CSV file: a column `t` and a column per
+    /// input name, linearly interpolated (held constant outside its range).
+    #[arg(long)]
+    pub input_csv: Option<String>,
+}
+
+/// The inputs u(t) of a run: constants, or columns of a table over t.
+pub(super) struct Inputs {
+    constant: Vec<f64>,
+    /// The columns a CSV gives.
+    table: Vec<Column>,
+}
+
+/// One input over time: (its index, times, values).
+type Column = (usize, Vec<f64>, Vec<f64>);
+
+impl Inputs {
+    pub(super) fn new(model: &Model, a: &Args) -> Result<Inputs, String> {
+        let names: Vec<String> = model.inputs.iter().map(|u| u.name.clone()).collect();
+        let mut constant = model.default_inputs();
+        if a.input.is_some() && names.is_empty() {
+            return Err(format!("--input: {} has no inputs", model.name));
+        }
+        for (i, v) in assignments(&a.input, &names, "input")? {
+            constant[i] = v;
+        }
+        let mut table = Vec::new();
+        if let Some(path) = &a.input_csv {
+            table = read_input_csv(path, &names)?;
+        }
+        Ok(Inputs { constant, table })
+    }
+
+    /// u(t) into `out`.
+    pub(super) fn at(&self, t: f64, out: &mut [f64]) {
+        out.copy_from_slice(&self.constant);
+        for (i, ts, vs) in &self.table {
+            out[*i] = interpolate(ts, vs, t);
+        }
+    }
+}
+
+/// Linear interpolation in a table sorted by time, constant beyond its ends.
+fn interpolate(ts: &[f64], vs: &[f64], t: f64) -> f64 {
+    let k = ts.partition_point(|&x| x <= t);
+    if k == 0 {
+        return vs[0];
+    }
+    if k == ts.len() {
+        return vs[ts.len() - 1];
+    }
+    let (t0, t1) = (ts[k - 1], ts[k]);
+    let w = (t - t0) / (t1 - t0);
+    vs[k - 1] + w * (vs[k] - vs[k - 1])
+}
+
+fn read_input_csv(path: &str, names: &[String]) -> Result<Vec<Column>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("--input-csv {path}: {e}"))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, head) = lines
+        .next()
+        .ok_or_else(|| format!("--input-csv {path}: the file is empty"))?;
+    let cols: Vec<&str> = head.split(',').map(str::trim).collect();
+    let tcol = cols
+        .iter()
+        .position(|c| *c == "t")
+        .ok_or_else(|| format!("--input-csv {path}: no column `t` in the header"))?;
+    let mut which = Vec::new();
+    for (k, c) in cols.iter().enumerate() {
+        if k == tcol {
+            continue;
+        }
+        let i = names.iter().position(|n| n == c).ok_or_else(|| {
+            format!(
+                "--input-csv {path}: column `{c}` is not an input (the model has {})",
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            )
+        })?;
+        which.push((k, i));
+    }
+    let mut ts = Vec::new();
+    let mut vals: Vec<Vec<f64>> = vec![Vec::new(); which.len()];
+    for (ln, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() != cols.len() {
+            return Err(format!(
+                "--input-csv {path}:{}: expected {} values, found {}",
+                ln + 1,
+                cols.len(),
+                cells.len()
+            ));
+        }
+        let num = |k: usize| -> Result<f64, String> {
+            let v: f64 = cells[k].parse().map_err(|_| {
+                format!(
+                    "--input-csv {path}:{}: `{}` is not a number",
+                    ln + 1,
+                    cells[k]
+                )
+            })?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(format!(
+                    "--input-csv {path}:{}: `{}` is not finite",
+                    ln + 1,
+                    cells[k]
+                ))
+            }
+        };
+        let t = num(tcol)?;
+        if ts.last().is_some_and(|&p: &f64| t <= p) {
+            return Err(format!(
+                "--input-csv {path}:{}: times must increase (t = {t})",
+                ln + 1
+            ));
+        }
+        ts.push(t);
+        for (j, (k, _)) in which.iter().enumerate() {
+            vals[j].push(num(*k)?);
+        }
+    }
+    if ts.is_empty() {
+        return Err(format!("--input-csv {path}: no rows"));
+    }
+    Ok(which
+        .into_iter()
+        .zip(vals)
+        .map(|((_, i), v)| (i, ts.clone(), v))
+        .collect())
 }
 
 /// `name=value,name=value` into (index, value) pairs of `names`.
@@ -124,7 +264,11 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         .iter()
         .map(|c| c.initial_value)
         .chain(model.coordinates.iter().map(|c| c.initial_speed))
+        .chain(model.initial_states())
         .collect();
+    let inputs = Inputs::new(model, a)?;
+    let mut u0 = vec![0.0; model.nu()];
+    inputs.at(0.0, &mut u0);
     for (i, v) in assignments(&a.init, &qnames, "init")? {
         x0[i] = v;
     }
@@ -133,7 +277,8 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     }
     // Declared constraints and a first evaluation, with the model's own words.
     model
-        .evaluate(&params, &x0[..n], &x0[n..])
+        .evaluator()
+        .evaluate_with(&params, &x0[..n], &x0[n..2 * n], &x0[2 * n..], &u0)
         .map_err(|e| format!("at the initial state: {e}"))?;
 
     let program = Program::build(model);
@@ -142,8 +287,10 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     fns.prepare(&params, &mut c)
         .map_err(|_| "prepare failed".to_string())?;
 
-    let mut rhs = |_t: f64, x: &[f64], out: &mut [f64]| -> Result<(), RhsError> {
-        fns.rhs(x, &c, out).map_err(RhsError)
+    let mut ubuf = u0.clone();
+    let mut rhs = |t: f64, x: &[f64], out: &mut [f64]| -> Result<(), RhsError> {
+        inputs.at(t, &mut ubuf);
+        fns.rhs(x, &ubuf, &c, out).map_err(RhsError)
     };
 
     // Samples on the output grid, from the dense output.
@@ -160,12 +307,12 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 ..Options::default()
             };
             'adaptive: {
-            let mut switches = Switches::new(model, &params);
+            let mut switches = Switches::new(model, &params, &inputs);
             let mut stats = integrate::Stats::default();
             let (mut t, mut x) = (0.0, x0.clone());
             loop {
                 let mut event: Option<(f64, Vec<f64>, f64)> = None;
-                switches.reset(&x);
+                switches.reset(t, &x);
                 let sample = |step: &integrate::DenseStep, x1: &[f64]| {
                     progress.update(step.t1());
                     match switches.crossing(step, x1) {
@@ -248,8 +395,10 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let mut y = vec![0.0; program.ny];
     let mut outputs: Vec<Vec<f64>> = Vec::with_capacity(traj.len());
     let mut energy: Vec<f64> = Vec::with_capacity(traj.len());
+    let mut u = u0.clone();
     for (t, x) in traj.t.iter().zip(&traj.x) {
-        fns.outputs(x, &c, &mut y)
+        inputs.at(*t, &mut u);
+        fns.outputs(x, &u, &c, &mut y)
             .map_err(|_| format!("an output is not finite at t = {t}"))?;
         let e = fns
             .energy(x, &c)
@@ -269,6 +418,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let speed_names: Vec<String> = qnames.iter().map(|q| format!("{q}_dot")).collect();
     let mut names: Vec<&str> = qnames.iter().map(String::as_str).collect();
     names.extend(speed_names.iter().map(String::as_str));
+    names.extend(model.states.iter().map(|z| z.name.as_str()));
     let mut extra_names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
     extra_names.push("energy");
     let mut csv = Vec::new();
@@ -383,37 +533,54 @@ impl Progress {
 /// a run: a step across which one changes sign ends at the first such
 /// time, and the run restarts there, so no step straddles a change of
 /// formula (a path's contact, a `piecewise`).
-struct Switches {
+struct Switches<'a> {
     eval: sinew_codegen::expr::Evaluator,
     params: Vec<f64>,
     n: usize,
     signs: Vec<bool>,
     buf: Vec<f64>,
+    inputs: &'a Inputs,
+    u: Vec<f64>,
 }
 
-impl Switches {
-    fn new(model: &Model, params: &[f64]) -> Switches {
+impl<'a> Switches<'a> {
+    fn new(model: &Model, params: &[f64], inputs: &'a Inputs) -> Switches<'a> {
         let fns = model.switching_functions();
         Switches {
             eval: sinew_codegen::expr::Evaluator::new(&model.arena, &fns),
             params: params.to_vec(),
             n: model.nq(),
             signs: Vec::new(),
-            buf: vec![0.0; 2 * model.nq()],
+            buf: vec![0.0; 2 * model.nq() + model.nz()],
+            inputs,
+            u: model.default_inputs(),
         }
     }
 
-    fn values(&self, x: &[f64]) -> Vec<f64> {
-        self.eval.eval(&sinew_codegen::expr::Inputs {
-            params: &self.params,
-            q: &x[..self.n],
-            qd: &x[self.n..],
+    fn eval_at(
+        eval: &sinew_codegen::expr::Evaluator,
+        params: &[f64],
+        n: usize,
+        x: &[f64],
+        u: &[f64],
+    ) -> Vec<f64> {
+        eval.eval(&sinew_codegen::expr::Inputs {
+            params,
+            q: &x[..n],
+            qd: &x[n..2 * n],
             qdd: &[],
+            z: &x[2 * n..],
+            u,
         })
     }
 
-    fn reset(&mut self, x: &[f64]) {
-        self.signs = self.values(x).iter().map(|v| *v > 0.0).collect();
+    fn values(&mut self, t: f64, x: &[f64]) -> Vec<f64> {
+        self.inputs.at(t, &mut self.u);
+        Self::eval_at(&self.eval, &self.params, self.n, x, &self.u)
+    }
+
+    fn reset(&mut self, t: f64, x: &[f64]) {
+        self.signs = self.values(t, x).iter().map(|v| *v > 0.0).collect();
     }
 
     /// The first time in `step` where a switching function changes sign.
@@ -421,21 +588,22 @@ impl Switches {
         if self.signs.is_empty() {
             return None;
         }
-        let now: Vec<bool> = self.values(x1).iter().map(|v| *v > 0.0).collect();
+        let now: Vec<bool> = self
+            .values(step.t1(), x1)
+            .iter()
+            .map(|v| *v > 0.0)
+            .collect();
         let mut first: Option<f64> = None;
         let tol = 1e-14 * step.t1().abs().max(1.0);
         for (k, (&was, &is)) in self.signs.iter().zip(&now).enumerate() {
             if was == is {
                 continue;
             }
-            let (eval, params, n) = (&self.eval, &self.params, self.n);
-            let te = step.locate_sign_change(&mut self.buf, tol, |_, x| {
-                let v = eval.eval(&sinew_codegen::expr::Inputs {
-                    params,
-                    q: &x[..n],
-                    qd: &x[n..],
-                    qdd: &[],
-                })[k];
+            let (eval, params, n, inputs) = (&self.eval, &self.params, self.n, self.inputs);
+            let u = &mut self.u;
+            let te = step.locate_sign_change(&mut self.buf, tol, |t, x| {
+                inputs.at(t, u);
+                let v = Self::eval_at(eval, params, n, x, u)[k];
                 // The sign test of the generated code: `v > 0` or not.
                 if v > 0.0 { 1.0 } else { -1.0 }
             });

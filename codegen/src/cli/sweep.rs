@@ -95,6 +95,8 @@ fn sweep(model: &Model, a: &Args) -> Result<(), String> {
     for (i, v) in assignments(&a.speeds, &qnames, "speeds")? {
         qd[i] = v;
     }
+    let z = model.initial_states();
+    let u = model.default_inputs();
     // The model's constraints, in its own words, at the first point.
     q[k] = a.from;
     model
@@ -112,6 +114,8 @@ fn sweep(model: &Model, a: &Args) -> Result<(), String> {
             q: &q,
             qd: &qd,
             qdd: &[],
+            z: &z,
+            u: &u,
         });
         if let Some(i) = y.iter().position(|v| !v.is_finite()) {
             return Err(format!(

@@ -28,17 +28,19 @@ fn signature(p: &Program, kind: Kind) -> String {
         ),
         Kind::Forcing => {
             format!(
-                "int {name}_forcing(const double *{r} q, const double *{r} qd, const double *{r} c, double *{r} f)"
+                "int {name}_forcing(const double *{r} x, const double *{r} u, const double *{r} c, double *{r} f)"
             )
         }
         Kind::Rhs => format!(
-            "int {name}_rhs(double t, const double *{r} x, const double *{r} c, double *{r} xdot)"
+            "int {name}_rhs(double t, const double *{r} x, const double *{r} u, const double *{r} c, double *{r} xdot)"
         ),
         Kind::Energy => {
             format!("int {name}_energy(const double *{r} x, const double *{r} c, double *{r} e)")
         }
         Kind::Outputs => {
-            format!("int {name}_outputs(const double *{r} x, const double *{r} c, double *{r} y)")
+            format!(
+                "int {name}_outputs(const double *{r} x, const double *{r} u, const double *{r} c, double *{r} y)"
+            )
         }
         Kind::CheckParameters => {
             format!("int {name}_check_parameters(const double *{r} p, int *violated)")
@@ -52,12 +54,14 @@ fn doc(kind: Kind) -> &'static str {
             "Fills c[NC] with the parameter-only constants of p[NP]; call once per parameter set."
         }
         Kind::MassMatrix => "M(q), NQ*NQ row-major. Returns 0, or 2 if an entry is not finite.",
-        Kind::Forcing => "f(q, qd) with M q'' = f. Returns 0, or 2 if an entry is not finite.",
+        Kind::Forcing => "f(x, u) with M q'' = f. Returns 0, or 2 if an entry is not finite.",
         Kind::Rhs => {
-            "xdot = [qd; M^-1 f] for x = [q; qd]. Returns 0, 1 if M is singular, 2 if not finite."
+            "xdot = [qd; M^-1 f; zdot] at x = [q; qd; z] and inputs u. Returns 0, 1 if M is\n   singular, 2 if not finite."
         }
-        Kind::Energy => "*e = T + V at x = [q; qd]. Returns 0, or 2 if it is not finite.",
-        Kind::Outputs => "The named outputs y[NY] at x. Returns 0, or 2 if a value is not finite.",
+        Kind::Energy => "*e = T + V at x. Returns 0, or 2 if it is not finite.",
+        Kind::Outputs => {
+            "The named outputs y[NY] at x and u. Returns 0, or 2 if a value is not finite."
+        }
         Kind::CheckParameters => {
             "Returns 0 if p[NP] satisfies the parameter constraints listed above, else 3 and,\n   unless violated is NULL, the index of the first constraint it breaks in *violated."
         }
@@ -74,9 +78,10 @@ fn header(p: &Program) -> String {
     ));
     w.line(" *");
     w.line(format!(
-        " * Model {}: M(q) q'' = f(q, q'), x = [q; qd].",
+        " * Model {}: M(q) q'' = f(q, q', z, u), z' = g(q, q', z, u); x = [q; qd; z].",
         p.model_name
     ));
+    w.line(" * u holds the inputs; with NU = 0 it is never read and may be NULL.");
     w.line(" *");
     w.line(" * Coordinates (q[i], and qd[i] = x[NQ + i]), with initial value and speed:");
     for (i, (n, q0, qd0)) in p.coordinates.iter().enumerate() {
@@ -85,6 +90,18 @@ fn header(p: &Program) -> String {
             float_literal(*q0),
             float_literal(*qd0)
         ));
+    }
+    if !p.states.is_empty() {
+        w.line(" * First-order states (z[i] = x[2 NQ + i]), with initial values:");
+        for (i, (n, z0)) in p.states.iter().enumerate() {
+            w.line(format!(" *   {i:>2}  {n} = {}", float_literal(*z0)));
+        }
+    }
+    if !p.inputs.is_empty() {
+        w.line(" * Inputs u[i], with defaults:");
+        for (i, (n, u0)) in p.inputs.iter().enumerate() {
+            w.line(format!(" *   {i:>2}  {n} = {}", float_literal(*u0)));
+        }
     }
     w.line(" * Parameters p[i], with defaults:");
     for (i, (n, d)) in p.parameters.iter().enumerate() {
@@ -126,12 +143,15 @@ fn header(p: &Program) -> String {
     w.line("#endif");
     w.blank();
     w.line(format!("#define {up}_VERSION \"{SINEW_VERSION}\""));
-    w.line("/* Since ABI 2, <model>_energy returns a status code and writes T + V to *e. */");
+    w.line("/* Since ABI 2, <model>_energy returns a status code and writes T + V to *e.");
+    w.line("   Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u. */");
     w.line(format!("#define {up}_ABI_VERSION {ABI_VERSION}u"));
     w.blank();
     for (name, v) in [
         ("NQ", p.nq),
-        ("NX", 2 * p.nq),
+        ("NZ", p.nz),
+        ("NX", p.nx()),
+        ("NU", p.nu),
         ("NP", p.np),
         ("NC", p.nc),
         ("NY", p.ny),
@@ -144,6 +164,12 @@ fn header(p: &Program) -> String {
     }
     for (i, (n, _, _)) in p.coordinates.iter().enumerate() {
         w.line(format!("#define {up}_Q_{n} {i}"));
+    }
+    for (i, (n, _)) in p.states.iter().enumerate() {
+        w.line(format!("#define {up}_Z_{n} {i}"));
+    }
+    for (i, (n, _)) in p.inputs.iter().enumerate() {
+        w.line(format!("#define {up}_U_{n} {i}"));
     }
     for (i, n) in p.outputs.iter().enumerate() {
         w.line(format!("#define {up}_Y_{n} {i}"));
@@ -366,12 +392,13 @@ fn sincos2_kernel(w: &mut SourceWriter, p: &Program, constants: &[(String, Vec<f
 
 /// The C name of the array that holds `input` in a function of `kind`.
 fn input_name(p: &Program, kind: Kind, input: Input) -> String {
-    let state = matches!(kind, Kind::Rhs | Kind::Energy | Kind::Outputs);
+    let state = kind != Kind::MassMatrix;
     match input {
         Input::Coord(i) if state => format!("x[{i}]"),
         Input::Coord(i) => format!("q[{i}]"),
-        Input::Speed(i) if state => format!("x[{}]", p.nq + i as usize),
-        Input::Speed(i) => format!("qd[{i}]"),
+        Input::Speed(i) => format!("x[{}]", p.nq + i as usize),
+        Input::State(i) => format!("x[{}]", 2 * p.nq + i as usize),
+        Input::U(i) => format!("u[{i}]"),
         Input::Const(k) => format!("c[{k}]"),
         Input::Param(i) => format!("p[{i}]"),
     }
@@ -409,17 +436,21 @@ fn unused_args(p: &Program, f: &Function) -> Vec<&'static str> {
             }
             return out;
         }
-        Kind::MassMatrix | Kind::Forcing => {
+        Kind::MassMatrix => {
             if !has(&|i| matches!(i, Input::Coord(_))) {
                 out.push("q");
             }
-            if f.kind == Kind::Forcing && !has(&|i| matches!(i, Input::Speed(_))) {
-                out.push("qd");
-            }
         }
         _ => {
-            if p.nq == 0 || !has(&|i| matches!(i, Input::Coord(_) | Input::Speed(_))) {
+            let state =
+                |i: &Input| matches!(i, Input::Coord(_) | Input::Speed(_) | Input::State(_));
+            if p.nx() == 0 || !has(&state) {
                 out.push("x");
+            }
+            if matches!(f.kind, Kind::Forcing | Kind::Rhs | Kind::Outputs)
+                && !has(&|i| matches!(i, Input::U(_)))
+            {
+                out.push("u");
             }
         }
     }

@@ -39,8 +39,12 @@ fn uses_kernel(p: &Program) -> bool {
 fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
     let name = &p.model_name;
     let u = Literal::usize_unsuffixed;
-    let (nq, nx, np, nc, ny) = (u(p.nq), u(2 * p.nq), u(p.np), u(p.nc), u(p.ny));
+    let (nq, nx, np, nc, ny) = (u(p.nq), u(p.nx()), u(p.np), u(p.nc), u(p.ny));
+    let (nz, nu) = (u(p.nz), u(p.nu));
     let nqq = u(p.nq * p.nq);
+    let znames = p.states.iter().map(|(n, _)| n.as_str());
+    let unames = p.inputs.iter().map(|(n, _)| n.as_str());
+    let udefaults = p.inputs.iter().map(|(_, d)| lit(*d));
     let pnames = p.parameters.iter().map(|(n, _)| n.as_str());
     let defaults = p.parameters.iter().map(|(_, d)| lit(*d));
     let cnames = p.coordinates.iter().map(|(n, _, _)| n.as_str());
@@ -51,9 +55,10 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
         .coordinates
         .iter()
         .map(|c| lit(c.1))
-        .chain(p.coordinates.iter().map(|c| lit(c.2)));
+        .chain(p.coordinates.iter().map(|c| lit(c.2)))
+        .chain(p.states.iter().map(|z| lit(z.1)));
     let doc = format!(
-        " The model `{name}` (from `{}`): M(q) q̈ = f(q, q̇), x = [q; q̇].",
+        " The model `{name}` (from `{}`): M(q) q̈ = f(q, q̇, z, u), ż = g(q, q̇, z, u), x = [q; q̇; z].",
         p.source_file
     );
     let fns = p.functions.iter().map(|f| function(p, f));
@@ -67,6 +72,8 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             pub const NAME: &'static str = #name;
             pub const NQ: usize = #nq;
             pub const NX: usize = #nx;
+            pub const NZ: usize = #nz;
+            pub const NU: usize = #nu;
             pub const NP: usize = #np;
             pub const NC: usize = #nc;
             pub const NY: usize = #ny;
@@ -74,18 +81,26 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             pub const DEFAULTS: [f64; #np] = [#(#defaults),*];
             pub const COORDINATES: [&'static str; #nq] = [#(#cnames),*];
             pub const OUTPUTS: [&'static str; #ny] = [#(#onames),*];
+            pub const STATES: [&'static str; #nz] = [#(#znames),*];
+            pub const INPUTS: [&'static str; #nu] = [#(#unames),*];
+            pub const INPUT_DEFAULTS: [f64; #nu] = [#(#udefaults),*];
             /// The parameter constraints `check_parameters` tests, as declared.
             pub const CONSTRAINTS: [&'static str; #nk] = [#(#knames),*];
-            /// [q; q̇] at the start of a simulation.
+            /// [q; q̇; z] at the start of a simulation.
             pub const INITIAL_STATE: [f64; #nx] = [#(#init),*];
             #(#fns)*
         }
 
-        impl ::sinew::StaticSystem<#nq, #nx, #np, #nc, #ny> for #ty {}
+        impl ::sinew::StaticSystem<#nq, #nx, #nu, #np, #nc, #ny> for #ty {}
 
         impl ::sinew::System for #ty {
             const NAME: &'static str = #name;
             const NQ: usize = #nq;
+            const NZ: usize = #nz;
+            const NU: usize = #nu;
+            const STATES: &'static [&'static str] = &Self::STATES;
+            const INPUTS: &'static [&'static str] = &Self::INPUTS;
+            const INPUT_DEFAULTS: &'static [f64] = &Self::INPUT_DEFAULTS;
             const NP: usize = #np;
             const NC: usize = #nc;
             const NY: usize = #ny;
@@ -114,20 +129,21 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
                 )?;
                 Ok(())
             }
-            fn forcing(q: &[f64], qd: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), ::sinew::Error> {
+            fn forcing(x: &[f64], u: &[f64], c: &[f64], f: &mut [f64]) -> Result<(), ::sinew::Error> {
                 let out: &mut [f64; #nq] = f.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
                 *out = Self::forcing(
-                    q.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
-                    qd.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
                     c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
                 )?;
                 Ok(())
             }
-            fn rhs(t: f64, x: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), ::sinew::Error> {
+            fn rhs(t: f64, x: &[f64], u: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), ::sinew::Error> {
                 let out: &mut [f64; #nx] = xdot.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
                 *out = Self::rhs(
                     t,
                     x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
                     c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
                 )?;
                 Ok(())
@@ -138,10 +154,11 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
                     c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
                 )
             }
-            fn outputs(x: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), ::sinew::Error> {
+            fn outputs(x: &[f64], u: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), ::sinew::Error> {
                 let out: &mut [f64; #ny] = y.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
                 *out = Self::outputs(
                     x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
                     c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
                 )?;
                 Ok(())
@@ -197,7 +214,7 @@ fn var(v: u32) -> Ident {
 
 fn function(p: &Program, f: &Function) -> TokenStream {
     let u = Literal::usize_unsuffixed;
-    let (nq, nx, np, nc) = (u(p.nq), u(2 * p.nq), u(p.np), u(p.nc));
+    let (nq, nx, np, nc, nu) = (u(p.nq), u(p.nx()), u(p.np), u(p.nc), u(p.nu));
     let nqq = u(p.nq * p.nq);
     let used = crate::optimize::inputs_used(f);
     let uses = |pred: &dyn Fn(&Input) -> bool| used.iter().any(pred);
@@ -208,21 +225,26 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             format_ident!("_{name}")
         }
     };
-    let state = matches!(f.kind, Kind::Rhs | Kind::Energy | Kind::Outputs);
+    let x_arg = arg(
+        "x",
+        uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_) | Input::State(_))),
+    );
+    let u_arg = arg("u", uses(&|i| matches!(i, Input::U(_))));
     let c_arg = arg("c", uses(&|i| matches!(i, Input::Const(_))));
     let body = body(p, f);
     let doc = match f.kind {
         Kind::Prepare => " The parameter-only constants; compute once per parameter set.",
         Kind::MassMatrix => " M(q), row-major.",
-        Kind::Forcing => " f(q, q̇), with M q̈ = f.",
-        Kind::Rhs => " ẋ = [q̇; M⁻¹ f] for x = [q; q̇], by an unrolled LDLᵀ solve.",
+        Kind::Forcing => " f(x, u), with M q̈ = f.",
+        Kind::Rhs => {
+            " ẋ = [q̇; M⁻¹ f; ż] for x = [q; q̇; z] and inputs u, by an unrolled LDLᵀ solve."
+        }
         Kind::Energy => " T + V.",
         Kind::Outputs => " The named outputs.",
         Kind::CheckParameters => {
             " Whether `p` satisfies the model's parameter constraints ([`Self::CONSTRAINTS`])."
         }
     };
-    let _ = state;
     match f.kind {
         Kind::Prepare => {
             let p_arg = arg("p", uses(&|i| matches!(i, Input::Param(_))));
@@ -250,12 +272,10 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             }
         }
         Kind::Forcing => {
-            let q = arg("q", uses(&|i| matches!(i, Input::Coord(_))));
-            let qd = arg("qd", uses(&|i| matches!(i, Input::Speed(_))));
             quote! {
                 #[doc = #doc]
                 #[inline]
-                pub fn forcing(#q: &[f64; #nq], #qd: &[f64; #nq], #c_arg: &[f64; #nc]) -> Result<[f64; #nq], ::sinew::Error> {
+                pub fn forcing(#x_arg: &[f64; #nx], #u_arg: &[f64; #nu], #c_arg: &[f64; #nc]) -> Result<[f64; #nq], ::sinew::Error> {
                     let mut f: [f64; #nq] = [0.0; #nq];
                     #body
                     Ok(f)
@@ -263,14 +283,10 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             }
         }
         Kind::Rhs => {
-            let x = arg(
-                "x",
-                uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_))),
-            );
             quote! {
                 #[doc = #doc]
                 #[inline]
-                pub fn rhs(_t: f64, #x: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<[f64; #nx], ::sinew::Error> {
+                pub fn rhs(_t: f64, #x_arg: &[f64; #nx], #u_arg: &[f64; #nu], #c_arg: &[f64; #nc]) -> Result<[f64; #nx], ::sinew::Error> {
                     let mut xdot: [f64; #nx] = [0.0; #nx];
                     #body
                     Ok(xdot)
@@ -278,14 +294,10 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             }
         }
         Kind::Energy => {
-            let x = arg(
-                "x",
-                uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_))),
-            );
             quote! {
                 #[doc = #doc]
                 #[inline]
-                pub fn energy(#x: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<f64, ::sinew::Error> {
+                pub fn energy(#x_arg: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<f64, ::sinew::Error> {
                     let mut energy: [f64; 1] = [0.0; 1];
                     #body
                     Ok(energy[0])
@@ -293,16 +305,12 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             }
         }
         Kind::Outputs => {
-            let x = arg(
-                "x",
-                uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_))),
-            );
             let ny = u(p.ny);
             let muty = if p.ny > 0 { quote!(mut) } else { quote!() };
             quote! {
                 #[doc = #doc]
                 #[inline]
-                pub fn outputs(#x: &[f64; #nx], #c_arg: &[f64; #nc]) -> Result<[f64; #ny], ::sinew::Error> {
+                pub fn outputs(#x_arg: &[f64; #nx], #u_arg: &[f64; #nu], #c_arg: &[f64; #nc]) -> Result<[f64; #ny], ::sinew::Error> {
                     let #muty y: [f64; #ny] = [0.0; #ny];
                     #body
                     Ok(y)
@@ -463,12 +471,13 @@ fn wrap(p: &Program, kind: Kind, e: &Expr, min: u8) -> TokenStream {
 }
 
 fn input(p: &Program, kind: Kind, i: Input) -> TokenStream {
-    let state = matches!(kind, Kind::Rhs | Kind::Energy | Kind::Outputs);
+    let state = kind != Kind::MassMatrix;
     let (name, k) = match i {
         Input::Coord(k) if state => ("x", k as usize),
         Input::Coord(k) => ("q", k as usize),
-        Input::Speed(k) if state => ("x", p.nq + k as usize),
-        Input::Speed(k) => ("qd", k as usize),
+        Input::Speed(k) => ("x", p.nq + k as usize),
+        Input::State(k) => ("x", 2 * p.nq + k as usize),
+        Input::U(k) => ("u", k as usize),
         Input::Const(k) => ("c", k as usize),
         Input::Param(k) => ("p", k as usize),
     };

@@ -9,6 +9,10 @@ pub struct Inputs<'a> {
     pub q: &'a [f64],
     pub qd: &'a [f64],
     pub qdd: &'a [f64],
+    /// First-order states z.
+    pub z: &'a [f64],
+    /// Inputs u.
+    pub u: &'a [f64],
 }
 
 #[derive(Clone, Debug)]
@@ -74,6 +78,8 @@ impl Evaluator {
                 Op::Sym(Symbol::Coord(j)) => get(inputs.q, *j),
                 Op::Sym(Symbol::Speed(j)) => get(inputs.qd, *j),
                 Op::Sym(Symbol::Accel(j)) => get(inputs.qdd, *j),
+                Op::Sym(Symbol::State(j)) => get(inputs.z, *j),
+                Op::Sym(Symbol::Input(j)) => get(inputs.u, *j),
                 Op::Add(xs) => xs.iter().map(|&x| v[x as usize]).sum(),
                 Op::Mul(xs) => xs.iter().map(|&x| v[x as usize]).product(),
                 Op::Pow(a, b) => pow(v[*a as usize], v[*b as usize]),

@@ -46,6 +46,11 @@ pub enum Symbol {
     Speed(u32),
     /// Its second derivative q̈_i(t).
     Accel(u32),
+    /// The first-order state z_i(t) (an activation, a fiber length), whose
+    /// rate the model gives.
+    State(u32),
+    /// The input u_i(t) (an excitation, a torque), given at evaluation time.
+    Input(u32),
 }
 
 /// Unary elementary functions.
@@ -132,6 +137,8 @@ struct Deps {
     coord: u64,
     speed: u64,
     accel: u64,
+    state: u64,
+    input: u64,
 }
 
 impl Deps {
@@ -141,6 +148,8 @@ impl Deps {
             coord: self.coord | o.coord,
             speed: self.speed | o.speed,
             accel: self.accel | o.accel,
+            state: self.state | o.state,
+            input: self.input | o.input,
         }
     }
     fn of_symbol(s: Symbol) -> Deps {
@@ -151,6 +160,8 @@ impl Deps {
             Symbol::Coord(i) => d.coord = bit(i),
             Symbol::Speed(i) => d.speed = bit(i),
             Symbol::Accel(i) => d.accel = bit(i),
+            Symbol::State(i) => d.state = bit(i),
+            Symbol::Input(i) => d.input = bit(i),
         }
         d
     }
@@ -161,6 +172,8 @@ impl Deps {
             Symbol::Coord(i) => self.coord & bit(i) != 0,
             Symbol::Speed(i) => self.speed & bit(i) != 0,
             Symbol::Accel(i) => self.accel & bit(i) != 0,
+            Symbol::State(i) => self.state & bit(i) != 0,
+            Symbol::Input(i) => self.input & bit(i) != 0,
         }
     }
 }
@@ -174,6 +187,8 @@ pub struct Arena {
     diff_memo: HashMap<(ExprId, Symbol), ExprId>,
     param_names: Vec<String>,
     coord_names: Vec<String>,
+    state_names: Vec<String>,
+    input_names: Vec<String>,
 }
 
 impl Arena {
@@ -219,6 +234,28 @@ impl Arena {
         self.sym(Symbol::Coord(i))
     }
 
+    /// Declares a new first-order state z_i(t).
+    pub fn new_state(&mut self, name: &str) -> ExprId {
+        let i = self.state_names.len() as u32;
+        self.state_names.push(name.to_string());
+        self.sym(Symbol::State(i))
+    }
+
+    /// Declares a new input u_i(t).
+    pub fn new_input(&mut self, name: &str) -> ExprId {
+        let i = self.input_names.len() as u32;
+        self.input_names.push(name.to_string());
+        self.sym(Symbol::Input(i))
+    }
+
+    pub fn state_names(&self) -> &[String] {
+        &self.state_names
+    }
+
+    pub fn input_names(&self) -> &[String] {
+        &self.input_names
+    }
+
     pub fn param_names(&self) -> &[String] {
         &self.param_names
     }
@@ -244,11 +281,18 @@ impl Arena {
         self.as_num(e).is_some_and(Num::is_zero)
     }
 
-    /// True when `e` contains no coordinate, speed or acceleration: its value
-    /// is fixed by the parameters alone.
+    /// True when `e` contains no coordinate, speed, acceleration, state or
+    /// input: its value is fixed by the parameters alone.
     pub fn is_parameter_only(&self, e: ExprId) -> bool {
         let d = self.deps[e.index()];
-        d.coord == 0 && d.speed == 0 && d.accel == 0
+        d.coord == 0 && d.speed == 0 && d.accel == 0 && d.state == 0 && d.input == 0
+    }
+
+    /// True when `e` contains a first-order state or an input, whose time
+    /// derivatives the chain rule of [`Arena::time_derivative`] does not know.
+    pub fn has_state_or_input(&self, e: ExprId) -> bool {
+        let d = self.deps[e.index()];
+        d.state != 0 || d.input != 0
     }
 
     /// True when `e` may contain symbol `s` (false means it certainly does not).

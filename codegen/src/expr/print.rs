@@ -148,8 +148,16 @@ impl Printer<'_> {
                 .cloned()
                 .unwrap_or_else(|| format!("q{i}"))
         };
+        let named = |names: &[String], i: u32, stem: &str| -> String {
+            names
+                .get(i as usize)
+                .cloned()
+                .unwrap_or_else(|| format!("{stem}{i}"))
+        };
         if self.latex() {
             return match s {
+                Symbol::State(i) => latex_name(&named(self.arena.state_names(), i, "z")),
+                Symbol::Input(i) => latex_name(&named(self.arena.input_names(), i, "u")),
                 Symbol::Param(i) => latex_name(
                     self.arena
                         .param_names()
@@ -172,6 +180,8 @@ impl Printer<'_> {
             Symbol::Coord(i) => format!("{}(t)", coord(i)),
             Symbol::Speed(i) => format!("Derivative({}(t), t)", coord(i)),
             Symbol::Accel(i) => format!("Derivative({}(t), (t, 2))", coord(i)),
+            Symbol::State(i) => format!("{}(t)", named(self.arena.state_names(), i, "z")),
+            Symbol::Input(i) => format!("{}(t)", named(self.arena.input_names(), i, "u")),
         }
     }
 

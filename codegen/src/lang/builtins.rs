@@ -17,6 +17,9 @@ use crate::model::{Formulation, Output};
 const FUNCTIONS: &[&str] = &[
     "coordinate",
     "parameter",
+    "state",
+    "rate",
+    "input",
     "sin",
     "cos",
     "tan",
@@ -191,8 +194,22 @@ impl Interp<'_> {
             &mut s.mech.arena
         }
         Ok(match name {
-            "coordinate" | "parameter" => {
+            "coordinate" | "parameter" | "state" | "input" => {
                 return Err(self.err(span, format!("`{name}(…)` must be the whole value of a `let`, which names it: `let x = {name}(…);`")));
+            }
+            "rate" => {
+                self.arity(name, args, &[2], "(state, its rate)", span)?;
+                let i = match self.mech.arena.node(self.scalar(&args[0])?) {
+                    crate::expr::Node::Sym(Symbol::State(i)) => *i as usize,
+                    _ => {
+                        return Err(
+                            self.kind_err(&args[0], "a first-order state (`let z = state(z0);`)")
+                        );
+                    }
+                };
+                let r = self.scalar(&args[1])?;
+                self.set_rate(i, r, args[1].span)?;
+                Value::Unit
             }
             "sqrt" => {
                 self.arity(name, args, &[1], "one scalar", span)?;
@@ -299,6 +316,9 @@ impl Interp<'_> {
                 self.arity(name, args, &[1], "one scalar", span)?;
                 let e = self.scalar(&args[0])?;
                 if name == "kinetic_energy" {
+                    self.no_state_or_input(e, args[0].span, "a kinetic energy")?;
+                }
+                if name == "kinetic_energy" {
                     self.kinetic.push(e)
                 } else {
                     self.potential.push(e)
@@ -372,6 +392,7 @@ impl Interp<'_> {
                 )?;
                 let c = self.scalar(&args[0])?;
                 let l = self.scalar(&args[1])?;
+                self.no_state_or_input(l, args[1].span, "a damper's length")?;
                 self.dampers.push((c, l));
                 Value::Unit
             }
@@ -582,6 +603,7 @@ impl Interp<'_> {
     fn orient_axis(&mut self, parent: FrameId, axis: &Arg, angle: &Arg, span: Span) -> R<Value> {
         let ax = self.vector(axis)?;
         let th = self.scalar(angle)?;
+        self.no_state_or_input(th, angle.span, "an orientation")?;
         let f = self
             .mech
             .orient_axis(parent, &ax, th)
@@ -682,6 +704,7 @@ impl Interp<'_> {
             }
             "dt" => {
                 self.arity(name, args, &[0], "no arguments", span)?;
+                self.no_state_or_input(x, span, "an expression differentiated in time")?;
                 self.mech.arena.time_derivative(x)
             }
             "diff" => {
@@ -784,6 +807,9 @@ impl Interp<'_> {
                 let Value::Triple(angles) = args[0].value else {
                     return Err(self.kind_err(&args[0], "three angles `(a, b, c)`"));
                 };
+                for a in angles {
+                    self.no_state_or_input(a, args[0].span, "an orientation")?;
+                }
                 let Value::Str(order) = &args[1].value else {
                     return Err(self.kind_err(&args[1], "a rotation order such as \"XYZ\""));
                 };
@@ -824,6 +850,9 @@ impl Interp<'_> {
             "locate" => {
                 self.arity(name, args, &[1], "one position vector", span)?;
                 let v = self.vector(&args[0])?;
+                for c in v.components() {
+                    self.no_state_or_input(c, args[0].span, "a position")?;
+                }
                 Value::Point(self.mech.locate(p, v))
             }
             "set_pos" => {
@@ -836,6 +865,9 @@ impl Interp<'_> {
                 )?;
                 let from = self.point(&args[0])?;
                 let v = self.vector(&args[1])?;
+                for c in v.components() {
+                    self.no_state_or_input(c, args[1].span, "a position")?;
+                }
                 self.mech
                     .set_pos(p, from, v)
                     .map_err(|e| self.err(span, e.0))?;

@@ -15,7 +15,8 @@ use crate::mechanics::tree::TreeInput;
 use crate::mechanics::wrapping::Geometry;
 use crate::mechanics::{FrameId, Mechanics, PointId, RigidBody, Vector};
 use crate::model::{
-    Constraint, Coordinate, Formulation, Model, Output, Parameter, Scene, SceneSurface, SceneWrap,
+    Constraint, Coordinate, Formulation, Model, ModelInput, Output, Parameter, Scene, SceneSurface,
+    SceneWrap, State,
 };
 
 pub(super) type MakeDiag<'a> = dyn Fn(Span, String) -> Diagnostic + 'a;
@@ -48,6 +49,11 @@ pub(super) struct Interp<'a> {
     /// Names that declare symbols, to refuse a second declaration.
     declared: HashMap<String, (&'static str, Span)>,
     pub coordinates: Vec<Coordinate>,
+    /// First-order states, their rates (once given) and declarations.
+    pub states: Vec<State>,
+    pub state_rates: Vec<Option<ExprId>>,
+    state_spans: Vec<Span>,
+    pub inputs: Vec<ModelInput>,
     pub parameters: Vec<Parameter>,
     pub outputs: Vec<Output>,
     pub constraints: Vec<Constraint>,
@@ -115,6 +121,10 @@ pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> 
         bindings: HashMap::new(),
         declared: HashMap::new(),
         coordinates: Vec::new(),
+        states: Vec::new(),
+        state_rates: Vec::new(),
+        state_spans: Vec::new(),
+        inputs: Vec::new(),
         parameters: Vec::new(),
         outputs: Vec::new(),
         constraints: Vec::new(),
@@ -279,6 +289,13 @@ impl Interp<'_> {
             && let syn::Expr::Path(p) = &*call.func
         {
             let f = path_str(&p.path);
+            if f == "state" {
+                self.declare(name, name_span, "a state")?;
+                return self.state(name, call);
+            }
+            if f == "input" {
+                return self.input(call);
+            }
             if f == "coordinate" || f == "parameter" {
                 self.declare(
                     name,
@@ -361,6 +378,124 @@ impl Interp<'_> {
             initial_speed: init[1],
         });
         Ok(Value::Scalar(q))
+    }
+
+    /// `let z = state(z0)` (its rate given later by `rate(z, …)`) or
+    /// `let z = state(z0, rate)`.
+    fn state(&mut self, name: &str, call: &syn::ExprCall) -> R<Value> {
+        let args: Vec<&syn::Expr> = call.args.iter().collect();
+        if args.is_empty() || args.len() > 2 {
+            return Err(self.err(
+                call.span(),
+                format!(
+                    "`state` takes (initial value) or (initial value, rate), got {} arguments",
+                    args.len()
+                ),
+            ));
+        }
+        let z0 = self.constant(args[0], "the initial value")?;
+        let z = self.mech.arena.new_state(name);
+        self.states.push(State {
+            name: name.to_string(),
+            initial_value: z0,
+        });
+        self.state_spans.push(call.func.span());
+        self.state_rates.push(None);
+        if let Some(r) = args.get(1) {
+            let i = self.states.len() - 1;
+            let rate = self.expr(r)?;
+            let Value::Scalar(rate) = rate else {
+                return Err(self.err(
+                    r.span(),
+                    format!("a rate is a scalar, found {}", rate.kind()),
+                ));
+            };
+            self.set_rate(i, rate, r.span())?;
+        }
+        Ok(Value::Scalar(z))
+    }
+
+    /// Records ż_i, refusing a second rate and accelerations.
+    pub(super) fn set_rate(&mut self, i: usize, rate: ExprId, span: Span) -> R<()> {
+        if self.state_rates[i].is_some() {
+            return Err(self.err(
+                span,
+                format!("the state `{}` already has a rate", self.states[i].name),
+            ));
+        }
+        if self.mech.arena.has_accel(rate) {
+            return Err(self.err(span, "a rate may not depend on accelerations".into()));
+        }
+        self.state_rates[i] = Some(rate);
+        Ok(())
+    }
+
+    /// `let u = input("name", default)`.
+    fn input(&mut self, call: &syn::ExprCall) -> R<Value> {
+        let args: Vec<&syn::Expr> = call.args.iter().collect();
+        if args.len() != 2 {
+            return Err(self.err(
+                call.span(),
+                format!(
+                    "`input` takes (\"name\", default value), got {} arguments",
+                    args.len()
+                ),
+            ));
+        }
+        let syn::Expr::Lit(syn::ExprLit {
+            lit: syn::Lit::Str(s),
+            ..
+        }) = strip_paren(args[0])
+        else {
+            return Err(self.err(
+                args[0].span(),
+                "an input's name is a string literal, e.g. `input(\"tau\", 0.0)`".into(),
+            ));
+        };
+        let uname = s.value();
+        let default = self.constant(args[1], "the default value")?;
+        self.new_input(&uname, default, args[0].span())
+            .map(Value::Scalar)
+    }
+
+    /// Declares the input `name` (also for muscles' excitations).
+    pub(super) fn new_input(&mut self, name: &str, default: f64, span: Span) -> R<ExprId> {
+        let ok = {
+            let mut cs = name.chars();
+            cs.next()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && cs.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        };
+        if !ok {
+            return Err(self.err(span, format!("input name `{name}` must be an identifier")));
+        }
+        let taken = self.inputs.iter().any(|u| u.name == name)
+            || self.coordinates.iter().any(|c| c.name == name)
+            || self.states.iter().any(|z| z.name == name)
+            || self.parameters.iter().any(|p| p.name == name);
+        if taken {
+            return Err(self.err(
+                span,
+                format!("the name `{name}` is already taken; inputs need names of their own"),
+            ));
+        }
+        self.inputs.push(ModelInput {
+            name: name.to_string(),
+            default,
+        });
+        Ok(self.mech.arena.new_input(name))
+    }
+
+    /// Refuses inputs and first-order states where a time derivative will be
+    /// taken (positions, orientations, lengths of dampers, energies).
+    pub(super) fn no_state_or_input(&self, e: ExprId, span: Span, what: &str) -> R<()> {
+        if self.mech.arena.has_state_or_input(e) {
+            return Err(self.err(
+                span,
+                format!("{what} may not depend on inputs or first-order states (their time derivatives are not part of the mechanics); use them in forces, torques and outputs"),
+            ));
+        }
+        Ok(())
     }
 
     fn parameter(&mut self, name: &str, call: &syn::ExprCall) -> R<Value> {
@@ -971,6 +1106,32 @@ impl Interp<'_> {
                 ));
             }
         }
+        let mut state_rates = Vec::with_capacity(self.states.len());
+        for (i, r) in self.state_rates.iter().enumerate() {
+            match r {
+                Some(r) => state_rates.push(*r),
+                None => {
+                    return Err(self.err(
+                        self.state_spans[i],
+                        format!(
+                            "the state `{}` has no rate: give one with `rate({}, …)` or `state(z0, rate)`",
+                            self.states[i].name, self.states[i].name
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Some(k) = eqs
+            .mass_matrix
+            .iter()
+            .position(|&m| self.mech.arena.has_state_or_input(m))
+        {
+            let i = k / nq;
+            return Err(self.err(
+                self.coordinate_spans[i],
+                "the mass matrix depends on an input or a first-order state; inertia must depend on the coordinates only".into(),
+            ));
+        }
         let name = func.sig.ident.to_string();
         let scene = self.scene();
         Ok(Model {
@@ -979,6 +1140,9 @@ impl Interp<'_> {
             file: file.to_string(),
             arena: self.mech.arena,
             coordinates: self.coordinates,
+            states: self.states,
+            state_rates,
+            inputs: self.inputs,
             parameters: self.parameters,
             outputs: self.outputs,
             constraints: self.constraints,

@@ -96,10 +96,14 @@ pub(super) fn build(model: &Model) -> Program {
     all.extend(&model.forcing);
     all.push(energy);
     all.extend(model.outputs.iter().map(|o| o.expr));
+    all.extend(&model.state_rates);
     let all = super::factor::factor_sums(&mut arena, &all);
     let (mass_matrix, rest) = all.split_at(n * n);
     let (forcing, rest) = rest.split_at(n);
-    let (energy, outs) = (rest[0], rest[1..].to_vec());
+    let (energy, rest) = (rest[0], &rest[1..]);
+    let (outs, rates) = rest.split_at(model.outputs.len());
+    let (outs, rates) = (outs.to_vec(), rates.to_vec());
+    let nz = rates.len();
     let mut functions = Vec::new();
 
     let mm = Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
@@ -120,6 +124,7 @@ pub(super) fn build(model: &Model) -> Program {
         }
     }
     roots.extend(forcing);
+    roots.extend(&rates);
     let mut lw = Lowerer::new(&mut arena, &mut consts, Mode::Step);
     let values = lw.values(&roots);
     let mut m = vec![vec![Expr::Lit(0.0); n]; n];
@@ -131,7 +136,8 @@ pub(super) fn build(model: &Model) -> Program {
             m[j][i] = v;
         }
     }
-    let f: Vec<Expr> = it.collect();
+    let f: Vec<Expr> = it.by_ref().take(n).collect();
+    let zdot: Vec<Expr> = it.collect();
     let mut stmts = std::mem::take(&mut lw.stmts);
     let mut n_vars = lw.n_vars;
     let qdd = solve::ldlt(&mut stmts, &mut n_vars, &m, &f, &mut |k| {
@@ -147,7 +153,7 @@ pub(super) fn build(model: &Model) -> Program {
             value: Expr::Input(Input::Speed(i as u32)),
         });
     }
-    for (i, v) in qdd.into_iter().enumerate() {
+    for (i, v) in qdd.into_iter().chain(zdot).enumerate() {
         lw.stmts.push(Stmt::Store {
             slot: (n + i) as u32,
             value: v,
@@ -159,7 +165,7 @@ pub(super) fn build(model: &Model) -> Program {
     functions.push(Function {
         kind: Kind::Rhs,
         stmts: lw.stmts,
-        n_out: 2 * n,
+        n_out: 2 * n + nz,
         n_vars: lw.n_vars,
     });
 
@@ -192,6 +198,18 @@ pub(super) fn build(model: &Model) -> Program {
         model_name: model.name.clone(),
         source_file: model.file.clone(),
         nq: n,
+        nz,
+        nu: model.inputs.len(),
+        states: model
+            .states
+            .iter()
+            .map(|z| (z.name.clone(), z.initial_value))
+            .collect(),
+        inputs: model
+            .inputs
+            .iter()
+            .map(|u| (u.name.clone(), u.default))
+            .collect(),
         np: model.parameters.len(),
         nc: croots.len(),
         ny: model.outputs.len(),
@@ -323,6 +341,8 @@ impl<'a> Lowerer<'a> {
             return Expr::Input(match *s {
                 Symbol::Coord(i) => Input::Coord(i),
                 Symbol::Speed(i) => Input::Speed(i),
+                Symbol::State(i) => Input::State(i),
+                Symbol::Input(i) => Input::U(i),
                 Symbol::Param(i) if self.mode == Mode::Prepare => Input::Param(i),
                 Symbol::Param(_) => Input::Const(self.consts.get(e)),
                 Symbol::Accel(_) => unreachable!("M and f have no accelerations"),

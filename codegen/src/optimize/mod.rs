@@ -30,6 +30,10 @@ pub enum Input {
     Coord(u32),
     /// q̇_i: `qd[i]`, or `x[NQ + i]`.
     Speed(u32),
+    /// z_i, a first-order state: `x[2·NQ + i]`.
+    State(u32),
+    /// u_i, an input: `u[i]`.
+    U(u32),
     /// A parameter-only constant, `c[k]`, filled by `prepare`.
     Const(u32),
     /// A parameter, `p[i]` (only `prepare` reads parameters).
@@ -144,10 +148,17 @@ pub struct Program {
     pub model_name: String,
     pub source_file: String,
     pub nq: usize,
+    /// First-order states: x = [q; q̇; z].
+    pub nz: usize,
+    pub nu: usize,
     pub np: usize,
     pub nc: usize,
     pub ny: usize,
     pub coordinates: Vec<(String, f64, f64)>,
+    /// First-order states: name and initial value.
+    pub states: Vec<(String, f64)>,
+    /// Inputs: name and default value.
+    pub inputs: Vec<(String, f64)>,
     pub parameters: Vec<(String, f64)>,
     pub outputs: Vec<String>,
     pub functions: Vec<Function>,
@@ -195,6 +206,11 @@ impl Program {
                 .flat_map(Stmt::exprs)
                 .any(|e| e.any(|x| matches!(x, Expr::Call(g, _) if *g == func)))
         })
+    }
+
+    /// The state's length, 2·NQ + NZ.
+    pub fn nx(&self) -> usize {
+        2 * self.nq + self.nz
     }
 
     pub fn function(&self, kind: Kind) -> &Function {

@@ -16,6 +16,8 @@ enum Src {
     Reg(u32),
     Coord(u32),
     Speed(u32),
+    State(u32),
+    U(u32),
     Const(u32),
     Param(u32),
     Lit(f64),
@@ -97,6 +99,8 @@ impl Builder {
         match e {
             Expr::Input(Input::Coord(i)) => Src::Coord(*i),
             Expr::Input(Input::Speed(i)) => Src::Speed(*i),
+            Expr::Input(Input::State(i)) => Src::State(*i),
+            Expr::Input(Input::U(i)) => Src::U(*i),
             Expr::Input(Input::Const(k)) => Src::Const(*k),
             Expr::Input(Input::Param(i)) => Src::Param(*i),
             Expr::Var(v) => Src::Reg(vars[*v as usize]),
@@ -247,6 +251,44 @@ impl Tape {
         out: &mut [f64],
         regs: &mut Registers,
     ) -> Result<(), i32> {
+        self.exec(kind, [q, qd, &[], &[]], c, p, out, regs)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    /// [`Tape::run`] on a whole state x = [q; q̇; z] (or just q, for the mass
+    /// matrix) and the inputs u.
+    pub fn run_state(
+        &self,
+        kind: Kind,
+        x: &[f64],
+        u: &[f64],
+        c: &[f64],
+        p: &[f64],
+        out: &mut [f64],
+        regs: &mut Registers,
+    ) -> Result<(), i32> {
+        let n = self.nq;
+        let at = |a: usize, b: usize| &x[a.min(x.len())..b.min(x.len())];
+        self.exec(
+            kind,
+            [at(0, n), at(n, 2 * n), at(2 * n, x.len()), u],
+            c,
+            p,
+            out,
+            regs,
+        )
+    }
+
+    /// `s` = [q, q̇, z, u].
+    fn exec(
+        &self,
+        kind: Kind,
+        [q, qd, z, u]: [&[f64]; 4],
+        c: &[f64],
+        p: &[f64],
+        out: &mut [f64],
+        regs: &mut Registers,
+    ) -> Result<(), i32> {
         let f = self.function(kind);
         if regs.0.len() < f.n_regs {
             regs.0.resize(f.n_regs, 0.0);
@@ -257,6 +299,8 @@ impl Tape {
                 Src::Reg(i) => r[i as usize],
                 Src::Coord(i) => q[i as usize],
                 Src::Speed(i) => qd[i as usize],
+                Src::State(i) => z[i as usize],
+                Src::U(i) => u[i as usize],
                 Src::Const(k) => c[k as usize],
                 Src::Param(i) => p[i as usize],
                 Src::Lit(x) => x,

@@ -7,8 +7,8 @@ use sinew_examples::sphere_muscle::SphereMuscle;
 fn main() -> Result<(), sinew::Error> {
     let c = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
     let x = SphereMuscle::INITIAL_STATE;
-    let xdot = SphereMuscle::rhs(0.0, &x, &c)?;
-    let y = SphereMuscle::outputs(&x, &c)?;
+    let xdot = SphereMuscle::rhs(0.0, &x, &[], &c)?;
+    let y = SphereMuscle::outputs(&x, &[], &c)?;
     print!("xdot");
     for v in xdot {
         print!(" {v:e}");

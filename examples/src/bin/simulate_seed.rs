@@ -26,7 +26,7 @@ fn main() {
     };
     let rhs = |_t: f64, x: &[f64], xd: &mut [f64]| {
         let x: &[f64; 4] = x.try_into().map_err(|_| sinew::Error::WrongLength)?;
-        xd.copy_from_slice(&SphereMuscle::rhs(0.0, x, &c)?);
+        xd.copy_from_slice(&SphereMuscle::rhs(0.0, x, &[], &c)?);
         Ok::<(), sinew::Error>(())
     };
     // The drift at every step, in a run of its own (not timed).
@@ -43,7 +43,7 @@ fn main() {
     let mut recorded: Vec<[f64; 4]> = Vec::new();
     dop853_fixed(
         |_t, x: &[f64], xd: &mut [f64]| {
-            let d = SphereMuscle::rhs(0.0, &[x[0], x[1], x[2], x[3]], &c)?;
+            let d = SphereMuscle::rhs(0.0, &[x[0], x[1], x[2], x[3]], &[], &c)?;
             recorded.push(d);
             xd.copy_from_slice(&d);
             Ok::<(), sinew::Error>(())

@@ -136,9 +136,19 @@ pub fn energy_drift(energies: &[f64]) -> f64 {
     let Some(&e0) = energies.first() else {
         return 0.0;
     };
+    // Relative to the initial energy, or to the largest one when the run
+    // starts at zero energy (a model driven from rest).
+    let scale = if e0 != 0.0 {
+        e0.abs()
+    } else {
+        energies.iter().fold(0.0f64, |m, e| m.max(e.abs()))
+    };
+    if scale == 0.0 || !scale.is_finite() {
+        return 0.0;
+    }
     energies
         .iter()
-        .map(|e| (e - e0).abs() / e0.abs().max(f64::MIN_POSITIVE))
+        .map(|e| (e - e0).abs() / scale)
         .fold(0.0, f64::max)
 }
 
