@@ -122,6 +122,7 @@ fn example_models_compile_as_strict_c99_and_cpp17() {
         "elbow_wrap",
         "sphere_muscle_wrapped",
         "driven_pendulum",
+        "elbow_muscles",
     ] {
         check(
             name,

@@ -638,5 +638,8 @@ fn c_func(f: Func) -> &'static str {
         Func::Exp => "exp",
         Func::Ln => "log",
         Func::Abs => "fabs",
+        Func::Sinh => "sinh",
+        Func::Cosh => "cosh",
+        Func::Tanh => "tanh",
     }
 }

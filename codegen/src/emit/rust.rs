@@ -581,6 +581,9 @@ fn rust_method(f: Func) -> &'static str {
         Func::Exp => "exp",
         Func::Ln => "ln",
         Func::Abs => "abs",
+        Func::Sinh => "sinh",
+        Func::Cosh => "cosh",
+        Func::Tanh => "tanh",
     }
 }
 

@@ -115,6 +115,13 @@ impl Arena {
                         self.recip(r)
                     }
                     Func::Exp => n,
+                    Func::Sinh => self.func(Func::Cosh, u),
+                    Func::Cosh => self.func(Func::Sinh, u),
+                    Func::Tanh => {
+                        let t2 = self.powi(n, 2);
+                        let one = self.one();
+                        self.sub(one, t2)
+                    }
                     Func::Ln => self.recip(u),
                     Func::Abs => {
                         let one = self.one();

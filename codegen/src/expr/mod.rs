@@ -65,6 +65,9 @@ pub enum Func {
     Exp,
     Ln,
     Abs,
+    Sinh,
+    Cosh,
+    Tanh,
 }
 
 impl Func {
@@ -80,6 +83,9 @@ impl Func {
             Func::Exp => "exp",
             Func::Ln => "log",
             Func::Abs => "Abs",
+            Func::Sinh => "sinh",
+            Func::Cosh => "cosh",
+            Func::Tanh => "tanh",
         }
     }
 
@@ -94,6 +100,9 @@ impl Func {
             Func::Exp => x.exp(),
             Func::Ln => x.ln(),
             Func::Abs => x.abs(),
+            Func::Sinh => x.sinh(),
+            Func::Cosh => x.cosh(),
+            Func::Tanh => x.tanh(),
         }
     }
 }

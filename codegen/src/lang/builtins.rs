@@ -32,6 +32,9 @@ const FUNCTIONS: &[&str] = &[
     "log",
     "sqrt",
     "abs",
+    "sinh",
+    "cosh",
+    "tanh",
     "piecewise",
     "dot",
     "cross",
@@ -57,6 +60,18 @@ const FUNCTIONS: &[&str] = &[
     "LinearPathway::new",
     "Pathway::new",
     "path_force",
+    "actuator",
+    "FirstOrderActivationDeGroote2016::with_defaults",
+    "FirstOrderActivationDeGroote2016::new",
+    "ZerothOrderActivation::new",
+    "MusculotendonDeGroote2016::with_defaults",
+    "TendonForceLengthDeGroote2016",
+    "TendonForceLengthInverseDeGroote2016",
+    "FiberForceLengthPassiveDeGroote2016",
+    "FiberForceLengthPassiveInverseDeGroote2016",
+    "FiberForceLengthActiveDeGroote2016",
+    "FiberForceVelocityDeGroote2016",
+    "FiberForceVelocityInverseDeGroote2016",
 ];
 
 /// An evaluated argument with its span.
@@ -77,6 +92,9 @@ fn unary_func(name: &str) -> Option<Func> {
         "exp" => Func::Exp,
         "ln" | "log" => Func::Ln,
         "abs" => Func::Abs,
+        "sinh" => Func::Sinh,
+        "cosh" => Func::Cosh,
+        "tanh" => Func::Tanh,
         _ => return None,
     })
 }
@@ -95,7 +113,14 @@ impl Interp<'_> {
         Ok(out)
     }
 
-    fn arity(&self, name: &str, args: &[Arg], expected: &[usize], sig: &str, span: Span) -> R<()> {
+    pub(super) fn arity(
+        &self,
+        name: &str,
+        args: &[Arg],
+        expected: &[usize],
+        sig: &str,
+        span: Span,
+    ) -> R<()> {
         if expected.contains(&args.len()) {
             return Ok(());
         }
@@ -109,7 +134,7 @@ impl Interp<'_> {
         ))
     }
 
-    fn kind_err(&self, a: &Arg, expected: &str) -> crate::error::Diagnostic {
+    pub(super) fn kind_err(&self, a: &Arg, expected: &str) -> crate::error::Diagnostic {
         let mut msg = format!(
             "expected {expected}, found {} `{}`",
             a.value.kind(),
@@ -574,6 +599,11 @@ impl Interp<'_> {
                 self.path_forces.push((path.length, f));
                 Value::Unit
             }
+            other if self.is_muscle_function(other) => {
+                return self
+                    .muscle_call(other, span, args)
+                    .expect("a muscle function");
+            }
             other => {
                 let mut msg = format!("unknown function `{other}`");
                 if let Some(s) = suggest(other, FUNCTIONS.iter().copied()) {
@@ -616,8 +646,18 @@ impl Interp<'_> {
         let recv = self.expr(&m.receiver)?;
         let name = m.method.to_string();
         let span = m.method.span();
+        if let Value::Muscle(mu) = &recv
+            && name == "musculotendon_dynamics"
+        {
+            // Its argument is a name (RIGID_TENDON …), not a value.
+            let raw: Vec<syn::Expr> = m.args.iter().cloned().collect();
+            let v = self.muscle_method((**mu).clone(), &name, span, &[], &raw)?;
+            return self.done(v, m.span());
+        }
         let args = self.args(m.args.iter())?;
         let v = match recv {
+            Value::Muscle(mu) => self.muscle_method(*mu, &name, span, &args, &[])?,
+            Value::Activation(a) => self.activation_method(*a, &name, span, &args)?,
             Value::Scalar(x) => self.scalar_method(x, &name, span, &args)?,
             Value::Vector(v) => self.vector_method(v, &name, span, &args)?,
             Value::Frame(f) => self.frame_method(f, &name, span, &args)?,
@@ -628,6 +668,16 @@ impl Interp<'_> {
             other => return Err(self.err(span, format!("no method `{name}` on {}", other.kind()))),
         };
         self.done(v, m.span())
+    }
+
+    pub(super) fn no_method_pub(
+        &self,
+        on: &str,
+        name: &str,
+        span: Span,
+        known: &[&str],
+    ) -> crate::error::Diagnostic {
+        self.no_method(on, name, span, known)
     }
 
     fn no_method(
@@ -655,8 +705,8 @@ impl Interp<'_> {
 
     fn scalar_method(&mut self, x: ExprId, name: &str, span: Span, args: &[Arg]) -> R<Value> {
         const KNOWN: &[&str] = &[
-            "sin", "cos", "tan", "asin", "acos", "atan", "exp", "ln", "abs", "sqrt", "powi",
-            "powf", "pow", "atan2", "dt", "diff",
+            "sin", "cos", "tan", "asin", "acos", "atan", "exp", "ln", "abs", "sinh", "cosh",
+            "tanh", "sqrt", "powi", "powf", "pow", "atan2", "dt", "diff",
         ];
         if let Some(f) = unary_func(name) {
             self.arity(name, args, &[0], "no arguments", span)?;

@@ -54,6 +54,8 @@ pub(super) struct Interp<'a> {
     pub state_rates: Vec<Option<ExprId>>,
     state_spans: Vec<Span>,
     pub inputs: Vec<ModelInput>,
+    /// Musculotendons `actuator` has made act, by name.
+    pub muscles: HashMap<String, super::muscles::MuscleInstance>,
     pub parameters: Vec<Parameter>,
     pub outputs: Vec<Output>,
     pub constraints: Vec<Constraint>,
@@ -125,6 +127,7 @@ pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> 
         state_rates: Vec::new(),
         state_spans: Vec::new(),
         inputs: Vec::new(),
+        muscles: HashMap::new(),
         parameters: Vec::new(),
         outputs: Vec::new(),
         constraints: Vec::new(),
@@ -413,6 +416,10 @@ impl Interp<'_> {
             self.set_rate(i, rate, r.span())?;
         }
         Ok(Value::Scalar(z))
+    }
+
+    pub(super) fn push_state_span(&mut self, span: Span) {
+        self.state_spans.push(span);
     }
 
     /// Records ż_i, refusing a second rate and accelerations.

@@ -19,6 +19,7 @@
 
 mod builtins;
 mod interp;
+mod muscles;
 mod value;
 
 use proc_macro2::Span;

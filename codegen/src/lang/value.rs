@@ -28,6 +28,10 @@ pub enum Value {
     Path(Box<Path>),
     /// `Pathway::new(A)` and its `via`/`around` calls so far.
     PathBuilder(Box<PathBuilder>),
+    /// An activation model (`FirstOrderActivationDeGroote2016::…`).
+    Activation(Box<super::muscles::Activation>),
+    /// A musculotendon being configured (`MusculotendonDeGroote2016::…`).
+    Muscle(Box<super::muscles::Muscle>),
     Inertia(FrameId, Mat3),
     Condition(ExprId, CondKind),
     Str(String),
@@ -49,6 +53,8 @@ impl Value {
             Value::Point(_) => "a point",
             Value::Path(_) => "a path",
             Value::PathBuilder(_) => "an unfinished pathway (end it with `.to(B)`)",
+            Value::Activation(_) => "an activation model",
+            Value::Muscle(_) => "a musculotendon",
             Value::Geometry(g) => match g.geometry {
                 Geometry::Sphere { .. } => "a WrappingSphere",
                 Geometry::Cylinder { .. } => "a WrappingCylinder",

@@ -7,6 +7,7 @@
 // Matrix code reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+pub mod biomechanics;
 mod frame;
 pub mod pathway;
 pub mod tree;

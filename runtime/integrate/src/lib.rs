@@ -545,7 +545,11 @@ where
     // Hairer's DOPRI5 defaults: β = 0.04, step ratio in [0.2, 10].
     let mut ctl = StepControl::new(0.2 - 0.04 * 0.75, 0.04, 0.2, 10.0);
     let mut t = t0;
-    loop {
+    // A trial stage whose rhs failed (a non-finite value past a stiff
+    // step, say) rejects the step; it is the run's error only when the
+    // step size cannot shrink further.
+    let mut stage_error: Option<IntegrateError<E>> = None;
+    'steps: loop {
         if stats.accepted + stats.rejected >= opts.max_steps {
             return Err(IntegrateError::TooManySteps {
                 t,
@@ -553,7 +557,9 @@ where
             });
         }
         if 0.1 * h.abs() <= t.abs() * f64::EPSILON {
-            return Err(IntegrateError::StepSizeUnderflow { t, h });
+            return Err(stage_error
+                .take()
+                .unwrap_or(IntegrateError::StepSizeUnderflow { t, h }));
         }
         let last = t + 1.01 * h >= t_end;
         if last {
@@ -568,7 +574,12 @@ where
                 tmp[j] = x[j] + h * acc;
             }
             let (_, rest) = k.split_at_mut(s);
-            call(&mut f, t + C[s] * h, &tmp, &mut rest[0], &mut stats)?;
+            if let Err(e) = call(&mut f, t + C[s] * h, &tmp, &mut rest[0], &mut stats) {
+                stage_error = Some(e);
+                h = ctl.failed(h);
+                stats.rejected += 1;
+                continue 'steps;
+            }
         }
         // The last stage's argument is the fifth-order solution (FSAL).
         xnew.copy_from_slice(&tmp);
@@ -594,6 +605,7 @@ where
             }
         };
         stats.accepted += 1;
+        stage_error = None;
         // Dense output from the accepted step.
         for j in 0..n {
             let ydiff = xnew[j] - x[j];
@@ -725,7 +737,11 @@ where
     let stage = |s: usize, k: &[V], x: &V, h: f64, tmp: &mut V| {
         combine(tmp.as_mut(), x.as_ref(), h, &a_rows[s], k);
     };
-    loop {
+    // A trial stage whose rhs failed (a non-finite value past a stiff
+    // step, say) rejects the step; it is the run's error only when the
+    // step size cannot shrink further.
+    let mut stage_error: Option<IntegrateError<E>> = None;
+    'steps: loop {
         if stats.accepted + stats.rejected >= opts.max_steps {
             return Err(IntegrateError::TooManySteps {
                 t,
@@ -733,7 +749,9 @@ where
             });
         }
         if 0.1 * h.abs() <= t.abs() * f64::EPSILON {
-            return Err(IntegrateError::StepSizeUnderflow { t, h });
+            return Err(stage_error
+                .take()
+                .unwrap_or(IntegrateError::StepSizeUnderflow { t, h }));
         }
         let last = t + 1.01 * h >= t_end;
         if last {
@@ -747,7 +765,12 @@ where
                     let ks: &[V; 16] = k.as_slice().try_into().expect("16 stages");
                     stage_const::<V, $s>(tmp.as_mut(), x.as_ref(), h, ks);
                 }
-                call(&mut f, t + C[$s] * h, tmp.as_ref(), k[$s].as_mut(), &mut stats)?;
+                if let Err(e) = call(&mut f, t + C[$s] * h, tmp.as_ref(), k[$s].as_mut(), &mut stats) {
+                    stage_error = Some(e);
+                    h = ctl.failed(h);
+                    stats.rejected += 1;
+                    continue 'steps;
+                }
             )*};
         }
         stages!(1 2 3 4 5 6 7 8 9 10 11);
@@ -755,7 +778,12 @@ where
             let ks: &[V; 16] = k.as_slice().try_into().expect("16 stages");
             combine_const::<V, 12>(xnew.as_mut(), x.as_ref(), h, &B, ks);
         }
-        call(&mut f, t + h, xnew.as_ref(), k[12].as_mut(), &mut stats)?;
+        if let Err(e) = call(&mut f, t + h, xnew.as_ref(), k[12].as_mut(), &mut stats) {
+            stage_error = Some(e);
+            h = ctl.failed(h);
+            stats.rejected += 1;
+            continue 'steps;
+        }
         // err = |h| · ‖e5‖² / sqrt(n (‖e5‖² + 0.01 ‖e3‖²)), in the scaled norm.
         let (mut e5, mut e3) = (0.0, 0.0);
         let ks: &[V; 16] = k.as_slice().try_into().expect("16 stages");
@@ -787,6 +815,7 @@ where
             }
         };
         stats.accepted += 1;
+        stage_error = None;
         // The three extra stages and the 7th-order interpolant, or the
         // cubic Hermite one (F₄.. zero) when dense output is off.
         if opts.dense_output {
