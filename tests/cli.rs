@@ -565,3 +565,76 @@ fn simulate_locates_contact_switches_and_keeps_the_tolerance_across_them() {
         .fold(0.0f64, f64::max);
     assert!(worst <= 1e-7, "state error {worst:e} at rtol 1e-10");
 }
+
+#[cfg(feature = "bdf")]
+#[test]
+fn bdf_integrates_the_stiff_muscle_model_with_fewer_rhs_evaluations() {
+    // elbow_muscles: activation time constants of 15 ms and an elastic
+    // tendon against a limb swinging over a second.
+    let model = support::model_path("elbow_muscles");
+    let run = |method: &str| {
+        let dir = temp_dir(&format!("bdf-{method}"));
+        let (code, out, err) = sinew(
+            &[
+                "simulate",
+                model.to_str().unwrap(),
+                "--t-end",
+                "2",
+                "--rtol",
+                "1e-8",
+                "--atol",
+                "1e-8",
+                "--input",
+                "e_flexor=1",
+                "--method",
+                method,
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+            "",
+        );
+        assert_eq!(code, 0, "{err}");
+        let rows = trajectory(&dir);
+        let _ = std::fs::remove_dir_all(dir);
+        let evals: usize = out
+            .split(", ")
+            .find_map(|s| s.strip_suffix(" rhs evaluations"))
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("{out}"));
+        (rows, evals)
+    };
+    let (b, nb) = run("bdf");
+    let (d, nd) = run("dop853");
+    assert!(nb * 3 < nd, "bdf {nb} rhs evaluations, dop853 {nd}");
+    let (lb, ld) = (b.last().unwrap(), d.last().unwrap());
+    assert!(
+        (lb[1] - ld[1]).abs() <= 1e-5,
+        "final angle {} vs {}",
+        lb[1],
+        ld[1]
+    );
+    // The forearm is lifted: from 0.3 rad to above 1.
+    assert!(ld[1] > 1.0);
+}
+
+#[cfg(not(feature = "bdf"))]
+#[test]
+fn bdf_without_its_feature_is_a_one_line_error() {
+    let model = support::model_path("elbow_muscles");
+    let (code, _, err) = sinew(
+        &[
+            "simulate",
+            model.to_str().unwrap(),
+            "--method",
+            "bdf",
+            "--t-end",
+            "0.1",
+        ],
+        "",
+    );
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("needs sinew built with the `bdf` feature"),
+        "{err}"
+    );
+}

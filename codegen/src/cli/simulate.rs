@@ -32,7 +32,8 @@ pub struct Args {
     pub rtol: f64,
     #[arg(long, default_value_t = 1e-10)]
     pub atol: f64,
-    /// dop853 or dopri5 (adaptive), or rk4 (fixed step).
+    /// dop853 or dopri5 (adaptive, explicit), rk4 (fixed step), or bdf
+    /// (implicit, for stiff models; needs the `bdf` feature).
     #[arg(long, default_value = "dop853")]
     pub method: String,
     /// The most integrator steps (accepted and rejected) before giving up.
@@ -369,9 +370,10 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 traj.record(t, x);
             })
         }
+        "bdf" => bdf(&mut rhs, &x0, a, &mut traj, &mut progress),
         other => {
             return Err(format!(
-                "--method must be dop853, dopri5 or rk4, not `{other}`"
+                "--method must be dop853, dopri5, rk4 or bdf, not `{other}`"
             ));
         }
     }
@@ -616,4 +618,43 @@ impl<'a> Switches<'a> {
         }
         first
     }
+}
+
+/// diffsol's BDF on the same rhs; samples on the grid by linear
+/// interpolation between its accepted steps (it has no dense output here).
+#[cfg(feature = "bdf")]
+fn bdf(
+    rhs: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>,
+    x0: &[f64],
+    a: &Args,
+    traj: &mut integrate::Trajectory,
+    progress: &mut Progress,
+) -> Result<integrate::Stats, IntegrateError<RhsError>> {
+    let opts = Options {
+        rtol: a.rtol,
+        atol: a.atol,
+        max_steps: a.max_steps,
+        ..Options::default()
+    };
+    let mut prev: Option<(f64, Vec<f64>)> = None;
+    integrate::implicit::bdf(rhs, 0.0, x0, a.t_end, &opts, |t, x| {
+        progress.update(t);
+        if let Some((t0, x_0)) = &prev {
+            traj.sample_linear(*t0, x_0, t, x);
+        }
+        prev = Some((t, x.to_vec()));
+    })
+}
+
+#[cfg(not(feature = "bdf"))]
+fn bdf(
+    _rhs: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>,
+    _x0: &[f64],
+    _a: &Args,
+    _traj: &mut integrate::Trajectory,
+    _progress: &mut Progress,
+) -> Result<integrate::Stats, IntegrateError<RhsError>> {
+    Err(IntegrateError::InvalidInput(
+        "--method bdf needs sinew built with the `bdf` feature (cargo install sinew-codegen --features bdf)",
+    ))
 }

@@ -87,6 +87,25 @@ impl Trajectory {
         Flow::Continue
     }
 
+    /// Records the grid points in (t0, t1] by linear interpolation between
+    /// two states (for methods without a dense output).
+    pub fn sample_linear(&mut self, t0: f64, x0: &[f64], t1: f64, x1: &[f64]) {
+        while self.t.len() < self.n_points {
+            let tk = self.grid(self.t.len());
+            if tk > t1 + 1e-12 * self.t_end.abs().max(1.0) {
+                break;
+            }
+            let w = if t1 > t0 {
+                ((tk - t0) / (t1 - t0)).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            let v: Vec<f64> = x0.iter().zip(x1).map(|(a, b)| a + w * (b - a)).collect();
+            self.t.push(tk);
+            self.x.push(v);
+        }
+    }
+
     /// Records a state at time `t` when it is on the grid (for fixed-step
     /// methods whose steps divide the output interval).
     pub fn record(&mut self, t: f64, x: &[f64]) {
