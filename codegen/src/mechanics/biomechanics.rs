@@ -288,12 +288,7 @@ pub fn musculotendon(
             let tension = ar.mul2(f_max, f_t_tilde);
             let cos_a = ar.div(w, l_m);
             let f_m_tilde = ar.div(f_t_tilde, cos_a);
-            let fl_pas = Curve::FiberForceLengthPassive.apply(ar, l_m_tilde);
-            let fl_act = Curve::FiberForceLengthActive.apply(ar, l_m_tilde);
-            let num = ar.sub(f_m_tilde, fl_pas);
-            let den = ar.mul2(a, fl_act);
-            let fv = ar.div(num, den);
-            let v_m_tilde = Curve::FiberForceVelocityInverse.apply(ar, fv);
+            let v_m_tilde = fiber_velocity(ar, f_m_tilde, l_m_tilde, a);
             let vv = ar.mul2(v_max, v_m_tilde);
             let rate = ar.div(vv, l_m_opt);
             MusculotendonEquations {
@@ -314,12 +309,7 @@ pub fn musculotendon(
             let l_m_tilde = ar.div(l_m, l_m_opt);
             let cos_a = ar.div(d, l_m);
             let f_m_tilde = ar.div(f_t_tilde, cos_a);
-            let fl_pas = Curve::FiberForceLengthPassive.apply(ar, l_m_tilde);
-            let fl_act = Curve::FiberForceLengthActive.apply(ar, l_m_tilde);
-            let num = ar.sub(f_m_tilde, fl_pas);
-            let den = ar.mul2(a, fl_act);
-            let fv = ar.div(num, den);
-            let v_m_tilde = Curve::FiberForceVelocityInverse.apply(ar, fv);
+            let v_m_tilde = fiber_velocity(ar, f_m_tilde, l_m_tilde, a);
             let v_m = ar.mul2(v_m_tilde, v_max);
             let v_along = ar.div(v_m, cos_a);
             let v_t = ar.sub(v_mt, v_along);
@@ -337,4 +327,16 @@ pub fn musculotendon(
             }
         }
     }
+}
+
+/// ṽ_M from the fiber force balance of the elastic formulations:
+/// fv⁻¹((F̃_M − f_pas(l̃_M)) / (a f_act(l̃_M))), which divides by the
+/// activation as SymPy's does.
+fn fiber_velocity(ar: &mut Arena, f_m_tilde: ExprId, l_m_tilde: ExprId, a: ExprId) -> ExprId {
+    let fl_pas = Curve::FiberForceLengthPassive.apply(ar, l_m_tilde);
+    let fl_act = Curve::FiberForceLengthActive.apply(ar, l_m_tilde);
+    let num = ar.sub(f_m_tilde, fl_pas);
+    let den = ar.mul2(a, fl_act);
+    let fv = ar.div(num, den);
+    Curve::FiberForceVelocityInverse.apply(ar, fv)
 }
