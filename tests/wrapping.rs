@@ -338,6 +338,27 @@ fn an_end_inside_the_obstacle_goes_straight() {
         }
     }
     assert!(inside > 100);
+    // The entry, located by bisection on |b − c|² − R²: just inside the
+    // path is the chord (no contact), just outside it may wrap, so the
+    // length may jump there (OpenSim's convention); finite on both sides.
+    let d2 = |q: f64| {
+        let b = [
+            pb[0] * q.cos() - pb[1] * q.sin(),
+            pb[0] * q.sin() + pb[1] * q.cos(),
+            pb[2],
+        ];
+        (0..3).map(|i| (b[i] - c[i]).powi(2)).sum::<f64>() - r * r
+    };
+    let (mut lo, mut hi) = (0.0, 1.0); // inside at 0, outside at 1
+    assert!(d2(lo) < 0.0 && d2(hi) > 0.0);
+    while hi - lo > 1e-15 {
+        let mid = 0.5 * (lo + hi);
+        if d2(mid) < 0.0 { lo = mid } else { hi = mid }
+    }
+    let (inner, outer) = (at(&ev, lo, 1.0), at(&ev, hi, 1.0));
+    assert_eq!(inner[3], 0.0);
+    assert!(inner.iter().chain(&outer).all(|x| x.is_finite()));
+    assert!(outer[0] >= inner[0] - 1e-15, "the chord is never longer");
 }
 
 /// elbow_wrap's moment arms are −∂L/∂q: against central differences of its
