@@ -16,6 +16,22 @@ fn have(tool: &str) -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
+/// Whether to build with clang too. Missing clang is a failure unless
+/// `SINEW_NO_CLANG=1` says it could not be installed (.ci/run installs it
+/// and sets that, with a message, only when the install fails).
+fn clang_available() -> bool {
+    if have("clang") {
+        return true;
+    }
+    if std::env::var_os("SINEW_NO_CLANG").is_some_and(|v| v == "1") {
+        eprintln!("warning: clang is not installed; its builds are skipped (SINEW_NO_CLANG=1)");
+        return false;
+    }
+    panic!(
+        "clang is not installed: install Debian's `clang`, or set SINEW_NO_CLANG=1 to skip its builds visibly"
+    );
+}
+
 /// A harness that evaluates every function at the initial state and prints.
 fn harness(p: &Program) -> String {
     let n = &p.model_name;
@@ -102,7 +118,7 @@ fn check(name: &str, src: &str) {
     // As C++: the header's extern "C" and restrict macro must hold up.
     let cxx = build_and_run("g++", &["-std=c++17", "-x", "c++"], &dir, model, "cxx");
     assert_eq!(c99, cxx, "{name}: C and C++ builds disagree");
-    if have("clang") {
+    if clang_available() {
         let cl = build_and_run("clang", &["-std=c99", "-Wpedantic"], &dir, model, "clang");
         for (a, b) in cl.iter().zip(&c99) {
             assert!((a - b).abs() <= 1e-14 * b.abs().max(1.0));
@@ -566,6 +582,166 @@ fn the_trap_harness_catches_an_unguarded_branch() {
     assert!(
         !run.status.success(),
         "the unguarded sqrt(q < 0) did not trap"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Every example model's generated C, compiled once per flag set in `dir`.
+fn example_sources() -> Vec<(String, String)> {
+    [
+        "sphere_muscle",
+        "double_pendulum",
+        "cylinder_muscle",
+        "rigid_body_3d",
+        "kitchen_sink",
+        "spring",
+        "elbow_wrap",
+        "sphere_muscle_wrapped",
+        "driven_pendulum",
+        "elbow_muscles",
+    ]
+    .iter()
+    .map(|n| {
+        (
+            n.to_string(),
+            std::fs::read_to_string(support::model_path(n)).unwrap(),
+        )
+    })
+    .collect()
+}
+
+/// Calls all six functions at ordinary, NaN, infinite and huge states and
+/// inputs, and with NaN parameters; return codes are allowed, crashes and
+/// undefined behaviour are not.
+fn hostile_harness(p: &Program) -> String {
+    let n = &p.model_name;
+    let up = n.to_ascii_uppercase();
+    let defaults: String = p
+        .parameters
+        .iter()
+        .map(|(_, d)| format!("{d:?}, "))
+        .collect();
+    format!(
+        r#"#include <math.h>
+#include <stdio.h>
+#include "{n}.h"
+int main(void) {{
+    double p[{up}_NP + 1] = {{{defaults}0.0}};
+    double u[{up}_NU + 1], x[{up}_NX + 1], c[{up}_NC + 1], m[{up}_NQ * {up}_NQ + 1], f[{up}_NQ + 1], xd[{up}_NX + 1], y[{up}_NY + 1], e;
+    const double specials[6] = {{NAN, INFINITY, -INFINITY, 1e300, -1e-300, 0.0}};
+    int k, i, rc = 0, violated = 0;
+    for (k = 0; k < 400; ++k) {{
+        for (i = 0; i < {up}_NX; ++i) x[i] = (k % 7 == 0) ? specials[(k / 7 + i) % 6] : fmod(k * 0.7548776662466927 + i * 0.5698402909980532, 1.0) * 6.0 - 3.0;
+        for (i = 0; i < {up}_NU; ++i) u[i] = (k % 11 == 0) ? specials[(k + i) % 6] : 0.5;
+        if (k == 399) for (i = 0; i < {up}_NP; ++i) p[i] = NAN;
+        rc |= {n}_check_parameters(p, &violated);
+        {n}_prepare(p, c);
+        rc |= {n}_mass_matrix(x, c, m);
+        rc |= {n}_forcing(x, u, c, f);
+        rc |= {n}_rhs(0.0, x, u, c, xd);
+        rc |= {n}_energy(x, c, &e);
+        rc |= {n}_outputs(x, u, c, y);
+    }}
+    printf("%d\n", rc);
+    return 0;
+}}
+"#
+    )
+}
+
+#[test]
+fn example_models_run_clean_under_address_and_undefined_sanitizers() {
+    for (name, src) in example_sources() {
+        let dir = std::env::temp_dir().join(format!("sinew-c-asan-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let program = write_model(&name, &src, &dir);
+        std::fs::write(dir.join("main.c"), hostile_harness(&program)).unwrap();
+        let out = build_and_run(
+            "gcc",
+            &[
+                "-std=c99",
+                "-g",
+                "-fsanitize=address,undefined",
+                "-fno-sanitize-recover=all",
+            ],
+            &dir,
+            &program.model_name,
+            "asan",
+        );
+        // Some states fail with a code (NaN in, singular M): they must.
+        assert!(
+            out[0] != 0.0,
+            "{name}: the hostile states returned no error code"
+        );
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+#[test]
+fn the_generated_c_has_no_mutable_global_state_and_threads_agree() {
+    for (name, src) in example_sources() {
+        let model = sinew_codegen::parse_model(&src, &format!("{name}.rs")).unwrap();
+        let program = Program::build(&model);
+        let (_, c) = sinew_codegen::emit::c::emit(&program);
+        for line in c.lines().filter(|l| l.trim_start().starts_with("static ")) {
+            assert!(
+                line.contains("static const ") || line.contains("static inline "),
+                "{name}: mutable static state: {line}"
+            );
+        }
+    }
+    // Four threads evaluating the seed's rhs over the same states get the
+    // single-threaded answers bit for bit.
+    let name = "sphere_muscle";
+    let dir = std::env::temp_dir().join(format!("sinew-c-threads-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string(support::model_path(name)).unwrap();
+    let program = write_model(name, &src, &dir);
+    let defaults: String = program
+        .parameters
+        .iter()
+        .map(|(_, d)| format!("{d:?}, "))
+        .collect();
+    std::fs::write(
+        dir.join("main.c"),
+        format!(
+            r#"#include <pthread.h>
+#include <stdio.h>
+#include <math.h>
+#include "sphere_muscle.h"
+#define N 20000
+static double want[N][4];
+static double cst[SPHERE_MUSCLE_NC];
+static void state(int k, double *x) {{ int i; for (i = 0; i < 4; ++i) x[i] = 0.3 + fmod(k * 0.618 + i * 0.414, 1.0) * 2.0; }}
+static void *work(void *arg) {{
+    long bad = 0; int k, i; double x[4], xd[4];
+    (void)arg;
+    for (k = 0; k < N; ++k) {{
+        state(k, x);
+        sphere_muscle_rhs(0.0, x, NULL, cst, xd);
+        for (i = 0; i < 4; ++i) bad += xd[i] != want[k][i];
+    }}
+    return (void *)bad;
+}}
+int main(void) {{
+    const double p[SPHERE_MUSCLE_NP] = {{{defaults}}};
+    pthread_t th[4]; int k, t; long bad = 0; double x[4];
+    sphere_muscle_prepare(p, cst);
+    for (k = 0; k < N; ++k) {{ state(k, x); sphere_muscle_rhs(0.0, x, NULL, cst, want[k]); }}
+    for (t = 0; t < 4; ++t) pthread_create(&th[t], NULL, work, NULL);
+    for (t = 0; t < 4; ++t) {{ void *r; pthread_join(th[t], &r); bad += (long)r; }}
+    printf("%ld\n", bad);
+    return 0;
+}}
+"#
+        ),
+    )
+    .unwrap();
+    let out = build_and_run("gcc", &["-std=gnu99", "-pthread"], &dir, name, "threads");
+    assert_eq!(
+        out,
+        [0.0],
+        "threads disagree with the single-threaded answers"
     );
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -2,6 +2,8 @@
  *
  * Model sphere_muscle: M(q) q'' = f(q, q', z, u), z' = g(q, q', z, u); x = [q; qd; z].
  * u holds the inputs; with NU = 0 it is never read and may be NULL.
+ * Thread-safe: no global mutable state (only constant tables); every
+ * function works on the caller's arrays, so threads may call it at once.
  *
  * Coordinates (q[i], and qd[i] = x[NQ + i]), with initial value and speed:
  *    0  theta = 1.2, speed 0.5

@@ -82,6 +82,8 @@ fn header(p: &Program) -> String {
         p.model_name
     ));
     w.line(" * u holds the inputs; with NU = 0 it is never read and may be NULL.");
+    w.line(" * Thread-safe: no global mutable state (only constant tables); every");
+    w.line(" * function works on the caller's arrays, so threads may call it at once.");
     w.line(" *");
     w.line(" * Coordinates (q[i], and qd[i] = x[NQ + i]), with initial value and speed:");
     for (i, (n, q0, qd0)) in p.coordinates.iter().enumerate() {
