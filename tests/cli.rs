@@ -638,3 +638,38 @@ fn bdf_without_its_feature_is_a_one_line_error() {
         "{err}"
     );
 }
+
+#[test]
+fn eval_answers_a_non_utf8_line_and_goes_on() {
+    // Regression: one line that was not UTF-8 ended the run ("cannot read
+    // stdin") and the valid lines after it were never answered.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args(["eval", "examples/models/sphere_muscle.rs"])
+        .current_dir(support::root())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let ok = b"{\"q\":[1.2,0.4],\"qd\":[0,0]}\n";
+    let mut input = ok.to_vec();
+    input.extend_from_slice(b"\xff\xfe{\"q\"\n");
+    input.extend_from_slice(b"{\"q\":[1.2,0.4],\"qd\":[0,0]}\r\n");
+    child.stdin.take().unwrap().write_all(&input).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3, "{text}");
+    assert!(lines[0].starts_with("{\"M\""), "{}", lines[0]);
+    assert!(
+        lines[1].contains("line 2: the line is not valid UTF-8"),
+        "{}",
+        lines[1]
+    );
+    assert!(
+        lines[2].starts_with("{\"M\""),
+        "a CRLF line is answered too: {}",
+        lines[2]
+    );
+    assert_eq!(out.status.code(), Some(1));
+}

@@ -10,19 +10,24 @@ pub fn run(model: &Model) -> i32 {
     let stdin = std::io::stdin().lock();
     let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
     let mut failed = false;
-    for (i, line) in stdin.lines().enumerate() {
+    // Lines as bytes: one line that is not UTF-8 gets its own error answer
+    // instead of ending the run.
+    for (i, line) in stdin.split(b'\n').enumerate() {
         let lineno = i + 1;
-        let line = match line {
+        let bytes = match line {
             Ok(l) => l,
             Err(e) => {
                 eprintln!("sinew: error: cannot read stdin: {e}");
                 return 1;
             }
         };
-        if line.trim().is_empty() {
-            continue;
-        }
-        let reply = match eval_line(model, &evaluator, &line) {
+        let text = String::from_utf8(bytes);
+        let reply = match text {
+            Ok(line) if line.trim().is_empty() => continue,
+            Ok(line) => eval_line(model, &evaluator, line.trim_end_matches('\r')),
+            Err(_) => Err("the line is not valid UTF-8".to_string()),
+        };
+        let reply = match reply {
             Ok(v) => v,
             Err(msg) => {
                 failed = true;

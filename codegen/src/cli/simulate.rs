@@ -430,7 +430,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         v
     })
     .map_err(|e| format!("{}: {e}", path.display()))?;
-    std::fs::write(&path, csv).map_err(|e| format!("{}: {e}", path.display()))?;
+    super::atomic_write(&path, &csv)?;
     let coords: Vec<super::plots::Curve<'_>> = qnames
         .iter()
         .enumerate()
