@@ -745,3 +745,63 @@ int main(void) {{
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn example_models_agree_at_o0_and_under_fast_math_with_gcc_and_clang() {
+    // An embedder's flags: -O0 computes what -O2 does (1e-14), -O3
+    // -ffast-math (reassociation, no NaN/inf guarantees) stays within 1e-9.
+    let clang = clang_available();
+    for (name, src) in example_sources() {
+        let dir = std::env::temp_dir().join(format!("sinew-c-flags-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let program = write_model(&name, &src, &dir);
+        let model = &program.model_name;
+        let want = build_and_run("gcc", &["-std=c99"], &dir, model, "ref");
+        let mut runs = vec![
+            (
+                "gcc -O0",
+                build_and_run("gcc", &["-std=c99", "-O0"], &dir, model, "o0"),
+                1e-14,
+            ),
+            (
+                "gcc -O3 -ffast-math",
+                build_and_run(
+                    "gcc",
+                    &["-std=c99", "-O3", "-ffast-math"],
+                    &dir,
+                    model,
+                    "fast",
+                ),
+                1e-9,
+            ),
+        ];
+        if clang {
+            runs.push((
+                "clang -O0",
+                build_and_run("clang", &["-std=c99", "-O0"], &dir, model, "clang0"),
+                1e-14,
+            ));
+            runs.push((
+                "clang -O3 -ffast-math",
+                build_and_run(
+                    "clang",
+                    &["-std=c99", "-O3", "-ffast-math"],
+                    &dir,
+                    model,
+                    "clangfast",
+                ),
+                1e-9,
+            ));
+        }
+        for (flags, got, tol) in runs {
+            assert_eq!(got.len(), want.len());
+            for (a, b) in got.iter().zip(&want) {
+                assert!(
+                    (a - b).abs() <= tol * b.abs().max(1.0),
+                    "{name} with {flags}: {a} vs {b}"
+                );
+            }
+        }
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

@@ -9,9 +9,10 @@
  * polynomial kernels on [-pi/4, pi/4] and a branch-free quadrant. Within 2 ulp
  * of glibc for 2^-26 <= |x| <= 823549; libm outside that range, for NaN and
  * infinities, and where doubles are evaluated in a wider format
- * (FLT_EVAL_METHOD != 0), which the rounding step cannot tolerate. */
+ * (FLT_EVAL_METHOD != 0) or under -ffast-math/-Ofast (__FAST_MATH__, which lets
+ * the compiler reassociate y - ROUND away): the rounding step tolerates neither. */
 static inline void sphere_muscle_sincos(double x, double *s, double *c) {
-#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
+#if (defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0) || defined(__FAST_MATH__)
     *s = sin(x);
     *c = cos(x);
 #else
@@ -58,7 +59,7 @@ static inline void sphere_muscle_sincos(double x, double *s, double *c) {
 
 /* Two angles at once: the same arithmetic per lane as the function above. */
 static inline void sphere_muscle_sincos2(double x0, double x1, double *s0, double *c0, double *s1, double *c1) {
-#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
+#if (defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0) || defined(__FAST_MATH__)
     *s0 = sin(x0);
     *c0 = cos(x0);
     *s1 = sin(x1);

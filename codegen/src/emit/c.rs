@@ -8,6 +8,11 @@ use crate::optimize::{
 };
 use crate::trig::Trig;
 
+/// When the C kernel's rounding trick cannot work and libm computes sin
+/// and cos instead: wider evaluation (x87) or fast-math reassociation.
+const LIBM_TRIG_CONDITION: &str =
+    "#if (defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0) || defined(__FAST_MATH__)";
+
 /// The header and the source, in that order.
 pub fn emit(p: &Program) -> (String, String) {
     (header(p), source(p))
@@ -243,7 +248,8 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
     w.line(" * polynomial kernels on [-pi/4, pi/4] and a branch-free quadrant. Within 2 ulp");
     w.line(" * of glibc for 2^-26 <= |x| <= 823549; libm outside that range, for NaN and");
     w.line(" * infinities, and where doubles are evaluated in a wider format");
-    w.line(" * (FLT_EVAL_METHOD != 0), which the rounding step cannot tolerate. */");
+    w.line(" * (FLT_EVAL_METHOD != 0) or under -ffast-math/-Ofast (__FAST_MATH__, which lets");
+    w.line(" * the compiler reassociate y - ROUND away): the rounding step tolerates neither. */");
     if !super::uses_single_sin_cos(p) {
         // Every angle goes through the two-lane form below.
         sincos2_kernel(w, p, constants);
@@ -252,7 +258,7 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
     w.open(format!(
         "static inline void {name}_sincos(double x, double *s, double *c)"
     ));
-    w.directive("#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0");
+    w.directive(LIBM_TRIG_CONDITION);
     w.line("*s = sin(x);");
     w.line("*c = cos(x);");
     w.directive("#else");
@@ -329,7 +335,7 @@ fn sincos2_kernel(w: &mut SourceWriter, p: &Program, constants: &[(String, Vec<f
     w.open(format!(
         "static inline void {name}_sincos2(double x0, double x1, double *s0, double *c0, double *s1, double *c1)"
     ));
-    w.directive("#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0");
+    w.directive(LIBM_TRIG_CONDITION);
     // libm, as the one-lane kernel does there; calling it would leave that
     // function unused (a clang warning) in files that need only pairs.
     w.line("*s0 = sin(x0);");
