@@ -257,6 +257,21 @@ fn muscle_misuse_is_a_clear_error() {
             "expected a path",
         ),
         (
+            "    let b = act.default_excitation(-0.1);",
+            "9:36",
+            "an excitation must be in [0, 1], got -0.1",
+        ),
+        (
+            "    let m = MusculotendonDeGroote2016::with_defaults(\"m\", path, act).initial_fiber_length(-0.1);",
+            "9:91",
+            "an initial fiber length must be positive",
+        ),
+        (
+            "    let m = MusculotendonDeGroote2016::with_defaults(\"m\", path, act).tendon_slack_length(q);",
+            "9:90",
+            "`tendon_slack_length` must be a parameter or a number",
+        ),
+        (
             "    let b = FirstOrderActivationDeGroote2016::with_defaults(\"m\");",
             "9:61",
             "the name `e_m` is already taken",

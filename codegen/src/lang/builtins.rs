@@ -562,12 +562,8 @@ impl Interp<'_> {
             "LinearPathway::new" => {
                 self.arity(name, args, &[2], "(origin point, insertion point)", span)?;
                 let (pa, pb) = (self.point(&args[0])?, self.point(&args[1])?);
-                let path = self
-                    .mech
-                    .straight_path(pa, pb)
-                    .map_err(|e| self.err(span, e.0))?;
-                self.paths_made.push(path.clone());
-                Value::Path(Box::new(path))
+                let path = self.mech.straight_path(pa, pb);
+                self.made_path(path, span)?
             }
             "Pathway::new" => {
                 self.arity(
@@ -993,12 +989,8 @@ impl Interp<'_> {
             "wrap" => {
                 self.arity(name, args, &[2], "(origin point, insertion point)", span)?;
                 let (pa, pb) = (self.point(&args[0])?, self.point(&args[1])?);
-                let path = self
-                    .mech
-                    .wrap_path(o, pa, pb)
-                    .map_err(|e| self.err(span, e.0))?;
-                self.paths_made.push(path.clone());
-                Value::Path(Box::new(path))
+                let path = self.mech.wrap_path(o, pa, pb);
+                self.made_path(path, span)?
             }
             "side" => {
                 self.arity(
@@ -1019,6 +1011,13 @@ impl Interp<'_> {
             }
             _ => return Err(self.no_method(g.kind(), name, span, KNOWN)),
         })
+    }
+
+    /// A path made by the model: kept for the picture, or its error here.
+    fn made_path(&mut self, path: crate::mechanics::MechResult<Path>, span: Span) -> R<Value> {
+        let path = path.map_err(|e| self.err(span, e.0))?;
+        self.paths_made.push(path.clone());
+        Ok(Value::Path(Box::new(path)))
     }
 
     fn path_method(&mut self, p: &Path, name: &str, span: Span, args: &[Arg]) -> R<Value> {
@@ -1102,8 +1101,7 @@ impl Interp<'_> {
                     Value::PathBuilder(Box::new(b))
                 } else {
                     let path = self.mech.chain_paths(b.parts);
-                    self.paths_made.push(path.clone());
-                    Value::Path(Box::new(path))
+                    self.made_path(Ok(path), span)?
                 }
             }
             "around" => {
