@@ -200,3 +200,49 @@ pub trait System {
     fn energy(x: &[f64], c: &[f64]) -> Result<f64, Error>;
     fn outputs(x: &[f64], u: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), Error>;
 }
+
+/// The exact derivatives every generated model carries besides [`System`]:
+/// ∂ẋ/∂x and ∂ẋ/∂u of the explicit form, for stiff solvers, linearization
+/// and optimal control, and the implicit form r(x, ẋ, u) = [q̇ − v; M v̇ − f;
+/// ż − g] with its sparse Jacobians, for collocation and DAE solvers. Slices
+/// as in [`System`]; `j` is NX·NX and `b` NX·NU row-major, the sparse
+/// Jacobians hold their structurally nonzero entries in the CSR order of the
+/// pattern constants (every entry outside the pattern is exactly zero).
+pub trait Jacobians: System {
+    const RESIDUAL_JACOBIAN_X_ROW_PTR: &'static [usize];
+    const RESIDUAL_JACOBIAN_X_COLS: &'static [usize];
+    const RESIDUAL_JACOBIAN_XDOT_ROW_PTR: &'static [usize];
+    const RESIDUAL_JACOBIAN_XDOT_COLS: &'static [usize];
+
+    /// ∂ẋ/∂x, NX × NX row-major.
+    fn jacobian(t: f64, x: &[f64], u: &[f64], c: &[f64], j: &mut [f64]) -> Result<(), Error>;
+    /// ∂ẋ/∂u, NX × NU row-major.
+    fn input_jacobian(t: f64, x: &[f64], u: &[f64], c: &[f64], b: &mut [f64]) -> Result<(), Error>;
+    /// r(x, ẋ, u), NX.
+    fn residual(
+        t: f64,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        c: &[f64],
+        r: &mut [f64],
+    ) -> Result<(), Error>;
+    /// ∂r/∂x, the pattern's entries.
+    fn residual_jacobian_x(
+        t: f64,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        c: &[f64],
+        dr_dx: &mut [f64],
+    ) -> Result<(), Error>;
+    /// ∂r/∂ẋ, the pattern's entries.
+    fn residual_jacobian_xdot(
+        t: f64,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        c: &[f64],
+        dr_dxdot: &mut [f64],
+    ) -> Result<(), Error>;
+}

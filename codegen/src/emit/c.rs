@@ -50,6 +50,16 @@ fn signature(p: &Program, kind: Kind) -> String {
         Kind::CheckParameters => {
             format!("int {name}_check_parameters(const double *{r} p, int *violated)")
         }
+        Kind::Jacobian | Kind::InputJacobian => format!(
+            "int {name}_{}(double t, const double *{r} x, const double *{r} u, const double *{r} c, double *{r} {})",
+            kind.name(),
+            out_name(kind)
+        ),
+        Kind::Residual | Kind::ResidualJacobianX | Kind::ResidualJacobianXdot => format!(
+            "int {name}_{}(double t, const double *{r} x, const double *{r} xdot, const double *{r} u, const double *{r} c, double *{r} {})",
+            kind.name(),
+            out_name(kind)
+        ),
     }
 }
 
@@ -70,7 +80,58 @@ fn doc(kind: Kind) -> &'static str {
         Kind::CheckParameters => {
             "Returns 0 if p[NP] satisfies the parameter constraints listed above, else 3 and,\n   unless violated is NULL, the index of the first constraint it breaks in *violated."
         }
+        Kind::Jacobian => {
+            "J = d xdot / d x, NX*NX row-major, exact (the rhs's LDL^T reused, never a\n   symbolic inverse). Returns 0, 1 if M is singular, 2 if not finite."
+        }
+        Kind::InputJacobian => {
+            "B = d xdot / d u, NX*NU row-major (with NU = 0 it writes nothing). Returns 0,\n   1 if M is singular, 2 if not finite."
+        }
+        Kind::Residual => {
+            "The implicit form r[NX] = [qd' - v; M(q) v' - f(x, u); z' - g(x, u)] at x = [q; v; z]\n   and its rate xdot = [qd'; v'; z']. Returns 0, or 2 if not finite."
+        }
+        Kind::ResidualJacobianX => {
+            "dr/dx: its RESIDUAL_JACOBIAN_X_NNZ structurally nonzero entries in CSR order\n   (the _row_ptr and _cols arrays above). Returns 0, or 2 if not finite."
+        }
+        Kind::ResidualJacobianXdot => {
+            "dr/dxdot: its RESIDUAL_JACOBIAN_XDOT_NNZ structurally nonzero entries in CSR\n   order (the _row_ptr and _cols arrays above). Returns 0, or 2 if not finite."
+        }
     }
+}
+
+/// The CSR pattern of a sparse function, as macros and constant arrays.
+fn pattern_arrays(w: &mut SourceWriter, p: &Program, f: &Function) {
+    let Some(pat) = f.pattern.as_ref().filter(|pat| !pat.dense) else {
+        return;
+    };
+    let up = upper(p);
+    let kname = f.kind.name();
+    let kup = kname.to_ascii_uppercase();
+    w.line(format!(
+        "/* Structurally nonzero entries of {}_{kname}: row i holds entries",
+        p.model_name
+    ));
+    w.line("   row_ptr[i] .. row_ptr[i + 1] - 1, in the columns cols[k]. */");
+    w.line(format!("#define {up}_{kup}_NNZ {}", pat.entries.len()));
+    let list = |w: &mut SourceWriter, name: String, values: Vec<usize>| {
+        w.line(format!("static const int {name}[{}] = {{", values.len()));
+        w.indent();
+        for chunk in values.chunks(16) {
+            let items: Vec<String> = chunk.iter().map(usize::to_string).collect();
+            w.line(format!("{},", items.join(", ")));
+        }
+        w.dedent();
+        w.line("};");
+    };
+    list(
+        w,
+        format!("{}_{kname}_row_ptr", p.model_name),
+        pat.row_pointers(),
+    );
+    list(
+        w,
+        format!("{}_{kname}_cols", p.model_name),
+        pat.entries.iter().map(|&(_, j)| j as usize).collect(),
+    );
 }
 
 fn header(p: &Program) -> String {
@@ -151,7 +212,9 @@ fn header(p: &Program) -> String {
     w.blank();
     w.line(format!("#define {up}_VERSION \"{SINEW_VERSION}\""));
     w.line("/* Since ABI 2, <model>_energy returns a status code and writes T + V to *e.");
-    w.line("   Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u. */");
+    w.line("   Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u.");
+    w.line("   Since ABI 4, the exact jacobian, input_jacobian and the implicit form");
+    w.line("   (residual and its sparse Jacobians) are generated too. */");
     w.line(format!("#define {up}_ABI_VERSION {ABI_VERSION}u"));
     w.blank();
     for (name, v) in [
@@ -188,6 +251,12 @@ fn header(p: &Program) -> String {
     w.line(format!(
         "#define {up}_INVALID_PARAMETERS {CODE_INVALID_PARAMETERS}"
     ));
+    for f in &p.functions {
+        if f.pattern.as_ref().is_some_and(|pat| !pat.dense) {
+            w.blank();
+            pattern_arrays(&mut w, p, f);
+        }
+    }
     w.blank();
     w.line("/* The ABI version of the compiled code, to compare with the macro. */");
     w.line(format!("uint32_t {}_abi_version(void);", p.model_name));
@@ -407,6 +476,7 @@ fn input_name(p: &Program, kind: Kind, input: Input) -> String {
         Input::Speed(i) => format!("x[{}]", p.nq + i as usize),
         Input::State(i) => format!("x[{}]", 2 * p.nq + i as usize),
         Input::U(i) => format!("u[{i}]"),
+        Input::Rate(i) => format!("xdot[{i}]"),
         Input::Const(k) => format!("c[{k}]"),
         Input::Param(i) => format!("p[{i}]"),
     }
@@ -421,6 +491,11 @@ fn out_name(kind: Kind) -> &'static str {
         Kind::Energy => "e",
         Kind::Outputs => "y",
         Kind::CheckParameters => "",
+        Kind::Jacobian => "J",
+        Kind::InputJacobian => "B",
+        Kind::Residual => "r",
+        Kind::ResidualJacobianX => "dr_dx",
+        Kind::ResidualJacobianXdot => "dr_dxdot",
     }
 }
 
@@ -455,17 +530,20 @@ fn unused_args(p: &Program, f: &Function) -> Vec<&'static str> {
             if p.nx() == 0 || !has(&state) {
                 out.push("x");
             }
-            if matches!(f.kind, Kind::Forcing | Kind::Rhs | Kind::Outputs)
-                && !has(&|i| matches!(i, Input::U(_)))
-            {
-                out.push("u");
+            if matches!(f.kind, Kind::Forcing | Kind::Outputs) || f.kind.is_timed() {
+                if !has(&|i| matches!(i, Input::U(_))) {
+                    out.push("u");
+                }
+            }
+            if f.kind.reads_rate() && !has(&|i| matches!(i, Input::Rate(_))) {
+                out.push("xdot");
             }
         }
     }
     if f.kind != Kind::Prepare && !has(&|i| matches!(i, Input::Const(_))) {
         out.push("c");
     }
-    if f.kind == Kind::Rhs {
+    if f.kind.is_timed() {
         out.push("t");
     }
     if f.n_out == 0 {

@@ -12,7 +12,7 @@ pub fn emit(p: &Program) -> String {
         .iter()
         .map(|f| {
             let c = f.op_counts();
-            json!({
+            let mut v = json!({
                 "name": f.kind.name(),
                 "c_symbol": format!("{}_{}", p.model_name, f.kind.name()),
                 "outputs": f.n_out,
@@ -21,7 +21,19 @@ pub fn emit(p: &Program) -> String {
                     "add": c.add, "mul": c.mul, "div": c.div, "sqrt": c.sqrt,
                     "transcendental": c.transcendental, "other": c.other, "total": c.total(),
                 },
-            })
+            });
+            if let Some(pat) = &f.pattern {
+                // Row-major (CSR): row i's entries are cols[row_ptr[i]..row_ptr[i + 1]].
+                v["pattern"] = json!({
+                    "rows": pat.rows,
+                    "cols": pat.cols,
+                    "storage": if pat.dense { "dense" } else { "sparse" },
+                    "nnz": pat.entries.len(),
+                    "row_ptr": pat.row_pointers(),
+                    "col_index": pat.entries.iter().map(|e| e.1).collect::<Vec<_>>(),
+                });
+            }
+            v
         })
         .collect();
     let v = json!({

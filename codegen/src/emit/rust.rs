@@ -62,6 +62,41 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
         p.source_file
     );
     let fns = p.functions.iter().map(|f| function(p, f));
+    let patterns = pattern_consts(p);
+    let timed = |kind: Kind| {
+        let name = format_ident!("{}", kind.name());
+        let n_out = u(p.function(kind).n_out);
+        let out = out_ident(kind);
+        let (xdot_param, xdot_arg) = if kind.reads_rate() {
+            (
+                quote!(xdot: &[f64],),
+                quote!(xdot.try_into().map_err(|_| ::sinew::Error::WrongLength)?,),
+            )
+        } else {
+            (quote!(), quote!())
+        };
+        quote! {
+            fn #name(t: f64, x: &[f64], #xdot_param u: &[f64], c: &[f64], #out: &mut [f64]) -> Result<(), ::sinew::Error> {
+                let out: &mut [f64; #n_out] = #out.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+                *out = Self::#name(
+                    t,
+                    x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    #xdot_arg
+                    u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                    c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+                )?;
+                Ok(())
+            }
+        }
+    };
+    let derivative_fns = [
+        Kind::Jacobian,
+        Kind::InputJacobian,
+        Kind::Residual,
+        Kind::ResidualJacobianX,
+        Kind::ResidualJacobianXdot,
+    ]
+    .map(timed);
     quote! {
         #[doc = #doc]
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -88,10 +123,19 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             pub const CONSTRAINTS: [&'static str; #nk] = [#(#knames),*];
             /// [q; q̇; z] at the start of a simulation.
             pub const INITIAL_STATE: [f64; #nx] = [#(#init),*];
+            #patterns
             #(#fns)*
         }
 
         impl ::sinew::StaticSystem<#nq, #nx, #nu, #np, #nc, #ny> for #ty {}
+
+        impl ::sinew::Jacobians for #ty {
+            const RESIDUAL_JACOBIAN_X_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_ROW_PTR;
+            const RESIDUAL_JACOBIAN_X_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_COLS;
+            const RESIDUAL_JACOBIAN_XDOT_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_ROW_PTR;
+            const RESIDUAL_JACOBIAN_XDOT_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_COLS;
+            #(#derivative_fns)*
+        }
 
         impl ::sinew::System for #ty {
             const NAME: &'static str = #name;
@@ -244,6 +288,17 @@ fn function(p: &Program, f: &Function) -> TokenStream {
         Kind::CheckParameters => {
             " Whether `p` satisfies the model's parameter constraints ([`Self::CONSTRAINTS`])."
         }
+        Kind::Jacobian => {
+            " ∂ẋ/∂x, NX × NX row-major, exact: M⁻¹(∂f/∂x − (∂M/∂x) q̈) by the rhs's LDLᵀ."
+        }
+        Kind::InputJacobian => " ∂ẋ/∂u, NX × NU row-major.",
+        Kind::Residual => " The implicit form r = [q̇ − v; M v̇ − f; ż − g] at x = [q; v; z] and ẋ.",
+        Kind::ResidualJacobianX => {
+            " ∂r/∂x: the structurally nonzero entries, in the order of [`Self::RESIDUAL_JACOBIAN_X_ROW_PTR`] and [`Self::RESIDUAL_JACOBIAN_X_COLS`] (CSR)."
+        }
+        Kind::ResidualJacobianXdot => {
+            " ∂r/∂ẋ: the structurally nonzero entries, in the order of [`Self::RESIDUAL_JACOBIAN_XDOT_ROW_PTR`] and [`Self::RESIDUAL_JACOBIAN_XDOT_COLS`] (CSR)."
+        }
     };
     match f.kind {
         Kind::Prepare => {
@@ -328,7 +383,63 @@ fn function(p: &Program, f: &Function) -> TokenStream {
                 }
             }
         }
+        Kind::Jacobian
+        | Kind::InputJacobian
+        | Kind::Residual
+        | Kind::ResidualJacobianX
+        | Kind::ResidualJacobianXdot => {
+            let name = format_ident!("{}", f.kind.name());
+            let out = out_ident(f.kind);
+            let n_out = u(f.n_out);
+            let mutout = if f.n_out > 0 { quote!(mut) } else { quote!() };
+            let xdot = if f.kind.reads_rate() {
+                let a = arg("xdot", uses(&|i| matches!(i, Input::Rate(_))));
+                quote!(#a: &[f64; #nx],)
+            } else {
+                quote!()
+            };
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn #name(_t: f64, #x_arg: &[f64; #nx], #xdot #u_arg: &[f64; #nu], #c_arg: &[f64; #nc]) -> Result<[f64; #n_out], ::sinew::Error> {
+                    let #mutout #out: [f64; #n_out] = [0.0; #n_out];
+                    #body
+                    Ok(#out)
+                }
+            }
+        }
     }
+}
+
+/// The CSR pattern constants of the sparse functions.
+fn pattern_consts(p: &Program) -> TokenStream {
+    let u = Literal::usize_unsuffixed;
+    let mut ts = TokenStream::new();
+    for f in &p.functions {
+        let Some(pat) = f.pattern.as_ref().filter(|pat| !pat.dense) else {
+            continue;
+        };
+        let up = f.kind.name().to_ascii_uppercase();
+        let ptr_name = format_ident!("{up}_ROW_PTR");
+        let cols_name = format_ident!("{up}_COLS");
+        let ptr = pat.row_pointers();
+        let np = u(ptr.len());
+        let ptr = ptr.into_iter().map(u);
+        let nnz = u(pat.entries.len());
+        let cols = pat.entries.iter().map(|&(_, j)| u(j as usize));
+        let doc = format!(
+            " CSR row pointers of `{}`: row i's entries are `ptr[i]..ptr[i + 1]`.",
+            f.kind.name()
+        );
+        let doc_cols = format!(" The column of each entry `{}` stores.", f.kind.name());
+        ts.extend(quote! {
+            #[doc = #doc]
+            pub const #ptr_name: [usize; #np] = [#(#ptr),*];
+            #[doc = #doc_cols]
+            pub const #cols_name: [usize; #nnz] = [#(#cols),*];
+        });
+    }
+    ts
 }
 
 fn out_ident(kind: Kind) -> Ident {
@@ -341,6 +452,11 @@ fn out_ident(kind: Kind) -> Ident {
             Kind::Energy => "energy",
             Kind::CheckParameters => "p",
             Kind::Outputs => "y",
+            Kind::Jacobian => "j",
+            Kind::InputJacobian => "b",
+            Kind::Residual => "r",
+            Kind::ResidualJacobianX => "dr_dx",
+            Kind::ResidualJacobianXdot => "dr_dxdot",
         },
         Span::call_site(),
     )
@@ -478,6 +594,7 @@ fn input(p: &Program, kind: Kind, i: Input) -> TokenStream {
         Input::Speed(k) => ("x", p.nq + k as usize),
         Input::State(k) => ("x", 2 * p.nq + k as usize),
         Input::U(k) => ("u", k as usize),
+        Input::Rate(k) => ("xdot", k as usize),
         Input::Const(k) => ("c", k as usize),
         Input::Param(k) => ("p", k as usize),
     };

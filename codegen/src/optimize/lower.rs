@@ -51,6 +51,7 @@ fn check_parameters(
         stmts: std::mem::take(&mut lw.stmts),
         n_out: 0,
         n_vars: lw.n_vars,
+        pattern: None,
     };
     (f, checked.iter().map(|c| c.description.clone()).collect())
 }
@@ -61,7 +62,7 @@ const MAX_INLINE_DEPTH: u32 = 12;
 
 /// The parameter-only expressions hoisted into `prepare`, by index in `c`.
 #[derive(Default)]
-struct Consts {
+pub(super) struct Consts {
     ids: Vec<ExprId>,
     index: HashMap<ExprId, u32>,
 }
@@ -79,7 +80,7 @@ impl Consts {
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
-enum Mode {
+pub(super) enum Mode {
     /// A per-step function: parameter-only subexpressions are constants.
     Step,
     /// `prepare`: parameters are the inputs.
@@ -140,11 +141,7 @@ pub(super) fn build(model: &Model) -> Program {
     let zdot: Vec<Expr> = it.collect();
     let mut stmts = std::mem::take(&mut lw.stmts);
     let mut n_vars = lw.n_vars;
-    let qdd = solve::ldlt(&mut stmts, &mut n_vars, &m, &f, &mut |k| {
-        let node = lw.consts.ids[k as usize];
-        let r = lw.arena.recip(node);
-        lw.consts.get(r)
-    });
+    let qdd = solve::ldlt(&mut stmts, &mut n_vars, &m, &f, &mut |k| lw.recip_const(k));
     lw.stmts = stmts;
     lw.n_vars = n_vars;
     for i in 0..n {
@@ -167,6 +164,7 @@ pub(super) fn build(model: &Model) -> Program {
         stmts: lw.stmts,
         n_out: 2 * n + nz,
         n_vars: lw.n_vars,
+        pattern: None,
     });
 
     functions.push(Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
@@ -178,6 +176,15 @@ pub(super) fn build(model: &Model) -> Program {
         &outs,
         Kind::Outputs,
         true,
+    ));
+
+    functions.extend(super::jacobian::functions(
+        &mut arena,
+        &mut consts,
+        mass_matrix,
+        forcing,
+        &rates,
+        model.inputs.len(),
     ));
 
     let croots = consts.ids.clone();
@@ -228,12 +235,12 @@ pub(super) fn build(model: &Model) -> Program {
     }
 }
 
-struct Lowerer<'a> {
+pub(super) struct Lowerer<'a> {
     arena: &'a mut Arena,
     consts: &'a mut Consts,
     mode: Mode,
-    stmts: Vec<Stmt>,
-    n_vars: u32,
+    pub(super) stmts: Vec<Stmt>,
+    pub(super) n_vars: u32,
     temps: HashSet<ExprId>,
     var_of: HashMap<ExprId, u32>,
     /// sin(u) ↔ cos(u) when both are needed.
@@ -244,7 +251,7 @@ struct Lowerer<'a> {
 }
 
 impl<'a> Lowerer<'a> {
-    fn new(arena: &'a mut Arena, consts: &'a mut Consts, mode: Mode) -> Self {
+    pub(super) fn new(arena: &'a mut Arena, consts: &'a mut Consts, mode: Mode) -> Self {
         Lowerer {
             arena,
             consts,
@@ -288,14 +295,22 @@ impl<'a> Lowerer<'a> {
             stmts: self.stmts,
             n_out: roots.len(),
             n_vars: self.n_vars,
+            pattern: None,
         }
     }
 
     /// Schedules `roots` and returns each as a leaf expression (a temporary,
     /// an input or a literal), for code that uses them further.
-    fn values(&mut self, roots: &[ExprId]) -> Vec<Expr> {
+    pub(super) fn values(&mut self, roots: &[ExprId]) -> Vec<Expr> {
         self.schedule(roots, true);
         roots.iter().map(|&r| self.operand(r)).collect()
+    }
+
+    /// The constant 1/c[k], itself a constant from prepare.
+    pub(super) fn recip_const(&mut self, k: u32) -> u32 {
+        let node = self.consts.ids[k as usize];
+        let r = self.arena.recip(node);
+        self.consts.get(r)
     }
 
     fn has_symbols(&self, e: ExprId) -> bool {

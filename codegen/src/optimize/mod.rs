@@ -14,6 +14,7 @@
 
 mod count;
 mod factor;
+mod jacobian;
 mod lower;
 mod solve;
 pub mod tape;
@@ -34,6 +35,8 @@ pub enum Input {
     State(u32),
     /// u_i, an input: `u[i]`.
     U(u32),
+    /// ẋ_i, the state's rate given to the implicit form: `xdot[i]`.
+    Rate(u32),
     /// A parameter-only constant, `c[k]`, filled by `prepare`.
     Const(u32),
     /// A parameter, `p[i]` (only `prepare` reads parameters).
@@ -110,6 +113,16 @@ pub enum Kind {
     Outputs,
     /// The model's parameter-only constraints, checked on `p`.
     CheckParameters,
+    /// ∂ẋ/∂x, NX × NX row-major.
+    Jacobian,
+    /// ∂ẋ/∂u, NX × NU row-major.
+    InputJacobian,
+    /// The implicit form r(x, ẋ, u) = [q̇ − v; M v̇ − f; ż − g].
+    Residual,
+    /// ∂r/∂x, its structurally nonzero entries in [`Pattern`] order.
+    ResidualJacobianX,
+    /// ∂r/∂ẋ, likewise.
+    ResidualJacobianXdot,
 }
 
 impl Kind {
@@ -122,7 +135,61 @@ impl Kind {
             Kind::Energy => "energy",
             Kind::Outputs => "outputs",
             Kind::CheckParameters => "check_parameters",
+            Kind::Jacobian => "jacobian",
+            Kind::InputJacobian => "input_jacobian",
+            Kind::Residual => "residual",
+            Kind::ResidualJacobianX => "residual_jacobian_x",
+            Kind::ResidualJacobianXdot => "residual_jacobian_xdot",
         }
+    }
+
+    /// Whether the function reads the state's rate ẋ (the implicit form).
+    pub fn reads_rate(self) -> bool {
+        matches!(
+            self,
+            Kind::Residual | Kind::ResidualJacobianX | Kind::ResidualJacobianXdot
+        )
+    }
+
+    /// Whether the function takes `t, x, u, c` like `rhs` (and `xdot` after
+    /// `x` when it [`reads_rate`](Kind::reads_rate)).
+    pub fn is_timed(self) -> bool {
+        matches!(
+            self,
+            Kind::Rhs
+                | Kind::Jacobian
+                | Kind::InputJacobian
+                | Kind::Residual
+                | Kind::ResidualJacobianX
+                | Kind::ResidualJacobianXdot
+        )
+    }
+}
+
+/// Which entries of a matrix-valued function are structurally nonzero: every
+/// entry outside is exactly zero for every state and parameter.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Pattern {
+    pub rows: usize,
+    pub cols: usize,
+    /// (row, column), row-major (the CSR order).
+    pub entries: Vec<(u32, u32)>,
+    /// Whether the function stores the whole matrix (row-major) rather than
+    /// only `entries`, in their order.
+    pub dense: bool,
+}
+
+impl Pattern {
+    /// CSR row pointers: row i's entries are `entries[ptr[i]..ptr[i + 1]]`.
+    pub fn row_pointers(&self) -> Vec<usize> {
+        let mut ptr = vec![0; self.rows + 1];
+        for &(i, _) in &self.entries {
+            ptr[i as usize + 1] += 1;
+        }
+        for i in 0..self.rows {
+            ptr[i + 1] += ptr[i];
+        }
+        ptr
     }
 }
 
@@ -134,6 +201,9 @@ pub struct Function {
     pub n_out: usize,
     /// Number of temporaries.
     pub n_vars: u32,
+    /// The structurally nonzero entries of a matrix-valued result (the
+    /// derivative functions).
+    pub pattern: Option<Pattern>,
 }
 
 impl Function {

@@ -106,6 +106,20 @@ fn minimum_degree(pattern: &[Vec<bool>]) -> Vec<usize> {
     order
 }
 
+/// An LDLᵀ factorization of M as statements already emitted, ready to solve
+/// for any number of right-hand sides (the rhs's f, the Jacobian's columns)
+/// without factoring again.
+pub(super) struct Factors {
+    /// The elimination order, when it is not the coordinates' own.
+    order: Option<Vec<usize>>,
+    /// L's entries (zero literals where structurally zero), in elimination order.
+    l: Vec<Vec<Expr>>,
+    d: Vec<Expr>,
+    /// 1/d_j, made on first use; a constant pivot's reciprocal is a constant
+    /// from prepare.
+    inv_d: Vec<Option<Expr>>,
+}
+
 /// Appends the solve and returns q̈ as leaf expressions. `m` is the full
 /// symmetric matrix (only its lower triangle is read); its entries and `f`'s
 /// are leaves.
@@ -116,111 +130,151 @@ pub(super) fn ldlt(
     f: &[Expr],
     recip_const: &mut dyn FnMut(u32) -> u32,
 ) -> Vec<Expr> {
-    let n = f.len();
+    let mut factors = factor(stmts, n_vars, m, recip_const);
+    factors.solve(stmts, n_vars, f, recip_const)
+}
+
+/// Appends the factorization of `m` (entries are leaves; only the lower
+/// triangle is read), with a pivot check per coordinate.
+pub(super) fn factor(
+    stmts: &mut Vec<Stmt>,
+    n_vars: &mut u32,
+    m: &[Vec<Expr>],
+    recip_const: &mut dyn FnMut(u32) -> u32,
+) -> Factors {
+    let n = m.len();
     let pattern: Vec<Vec<bool>> = (0..n)
         .map(|i| (0..n).map(|j| !is_zero(&m[i][j])).collect())
         .collect();
     let natural: Vec<usize> = (0..n).collect();
     let order = minimum_degree(&pattern);
     if fill(&pattern, &order) >= fill(&pattern, &natural) {
-        return ldlt_in_order(stmts, n_vars, m, f, recip_const);
+        return factor_in_order(stmts, n_vars, m, None, recip_const);
     }
     let pm: Vec<Vec<Expr>> = order
         .iter()
         .map(|&i| order.iter().map(|&j| m[i][j].clone()).collect())
         .collect();
-    let pf: Vec<Expr> = order.iter().map(|&i| f[i].clone()).collect();
-    let px = ldlt_in_order(stmts, n_vars, &pm, &pf, recip_const);
-    let mut x = vec![Expr::Lit(0.0); n];
-    for (k, &i) in order.iter().enumerate() {
-        x[i] = px[k].clone();
-    }
-    x
+    factor_in_order(stmts, n_vars, &pm, Some(order), recip_const)
 }
 
-fn ldlt_in_order(
-    stmts: &mut Vec<Stmt>,
-    n_vars: &mut u32,
-    m: &[Vec<Expr>],
-    f: &[Expr],
-    recip_const: &mut dyn FnMut(u32) -> u32,
-) -> Vec<Expr> {
-    let n = f.len();
-    let zero = Expr::Lit(0.0);
-    // w[i][j] = L_ij d_j, l[i][j] = L_ij, d[j] the pivots, inv_d[j] = 1/d_j
-    // made on first use; a constant pivot's reciprocal is a constant from
-    // prepare.
-    let mut w = vec![vec![zero.clone(); n]; n];
-    let mut l = vec![vec![zero.clone(); n]; n];
-    let mut d = vec![zero.clone(); n];
-    let mut inv_d: Vec<Option<Expr>> = vec![None; n];
-    let mut inverse = |stmts: &mut Vec<Stmt>,
-                       n_vars: &mut u32,
-                       inv_d: &mut Vec<Option<Expr>>,
-                       d: &Expr,
-                       j: usize|
-     -> Expr {
-        if let Some(r) = &inv_d[j] {
+impl Factors {
+    /// 1/d_j as a leaf, emitted on first use.
+    fn inverse(
+        &mut self,
+        stmts: &mut Vec<Stmt>,
+        n_vars: &mut u32,
+        j: usize,
+        recip_const: &mut dyn FnMut(u32) -> u32,
+    ) -> Expr {
+        if let Some(r) = &self.inv_d[j] {
             return r.clone();
         }
-        let r = match d {
+        let r = match &self.d[j] {
             Expr::Lit(v) => Expr::Lit(1.0 / v),
             Expr::Input(Input::Const(k)) => Expr::Input(Input::Const(recip_const(*k))),
-            _ => bind(
+            d => bind(
                 stmts,
                 n_vars,
                 Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(d.clone())),
             ),
         };
-        inv_d[j] = Some(r.clone());
+        self.inv_d[j] = Some(r.clone());
         r
+    }
+
+    /// Appends the solve of M x = b (`b`'s entries are leaves, zero literals
+    /// where structurally zero) and returns x as leaves; zeros stay literal
+    /// zeros, so a sparse right-hand side costs only what it touches.
+    pub(super) fn solve(
+        &mut self,
+        stmts: &mut Vec<Stmt>,
+        n_vars: &mut u32,
+        b: &[Expr],
+        recip_const: &mut dyn FnMut(u32) -> u32,
+    ) -> Vec<Expr> {
+        let n = b.len();
+        let b: Vec<Expr> = match &self.order {
+            None => b.to_vec(),
+            Some(order) => order.iter().map(|&i| b[i].clone()).collect(),
+        };
+        let zero = Expr::Lit(0.0);
+        // L z = b, then y = z / d.
+        let mut z = vec![zero.clone(); n];
+        for i in 0..n {
+            let prods = (0..i).map(|k| mul(&self.l[i][k], &z[k])).collect();
+            z[i] = bind(stmts, n_vars, minus_sum(&b[i], prods));
+        }
+        let mut y = vec![zero.clone(); n];
+        for i in 0..n {
+            // A reciprocal rather than a division: the pivot is usually ready
+            // long before b, so 1/d runs off the critical path.
+            y[i] = if is_zero(&z[i]) {
+                zero.clone()
+            } else {
+                let r = self.inverse(stmts, n_vars, i, recip_const);
+                mul(&z[i], &r)
+            };
+        }
+        // Lᵀ x = y, from the last row up.
+        let mut x = vec![zero; n];
+        for i in (0..n).rev() {
+            let prods = (i + 1..n).map(|k| mul(&self.l[k][i], &x[k])).collect();
+            x[i] = bind(stmts, n_vars, minus_sum(&y[i], prods));
+        }
+        match &self.order {
+            None => x,
+            Some(order) => {
+                let mut out = vec![Expr::Lit(0.0); n];
+                for (k, &i) in order.iter().enumerate() {
+                    out[i] = x[k].clone();
+                }
+                out
+            }
+        }
+    }
+}
+
+fn factor_in_order(
+    stmts: &mut Vec<Stmt>,
+    n_vars: &mut u32,
+    m: &[Vec<Expr>],
+    order: Option<Vec<usize>>,
+    recip_const: &mut dyn FnMut(u32) -> u32,
+) -> Factors {
+    let n = m.len();
+    let zero = Expr::Lit(0.0);
+    // w[i][j] = L_ij d_j, l[i][j] = L_ij, d[j] the pivots.
+    let mut w = vec![vec![zero.clone(); n]; n];
+    let mut fa = Factors {
+        order,
+        l: vec![vec![zero.clone(); n]; n],
+        d: vec![zero.clone(); n],
+        inv_d: vec![None; n],
     };
     for i in 0..n {
         for j in 0..i {
-            let prods = (0..j).map(|k| mul(&w[i][k], &l[j][k])).collect();
+            let prods = (0..j).map(|k| mul(&w[i][k], &fa.l[j][k])).collect();
             w[i][j] = bind(stmts, n_vars, minus_sum(&m[i][j], prods));
             if !is_zero(&w[i][j]) {
-                let r = inverse(stmts, n_vars, &mut inv_d, &d[j], j);
-                l[i][j] = bind(stmts, n_vars, mul(&w[i][j], &r));
+                let r = fa.inverse(stmts, n_vars, j, recip_const);
+                fa.l[i][j] = bind(stmts, n_vars, mul(&w[i][j], &r));
             }
         }
-        let prods: Vec<Expr> = (0..i).map(|k| mul(&w[i][k], &l[i][k])).collect();
+        let prods: Vec<Expr> = (0..i).map(|k| mul(&w[i][k], &fa.l[i][k])).collect();
         let eliminated = prods.iter().any(|p| !is_zero(p));
-        d[i] = bind(stmts, n_vars, minus_sum(&m[i][i], prods));
-        match &d[i] {
+        fa.d[i] = bind(stmts, n_vars, minus_sum(&m[i][i], prods));
+        match &fa.d[i] {
             // A positive literal pivot needs no check.
             Expr::Lit(v) if *v > 0.0 => {}
             _ => stmts.push(Stmt::RequirePivot {
-                value: d[i].clone(),
+                value: fa.d[i].clone(),
                 scale: eliminated.then(|| m[i][i].clone()),
                 code: CODE_SINGULAR,
             }),
         }
     }
-    // L z = f, then y = z / d.
-    let mut z = vec![zero.clone(); n];
-    for i in 0..n {
-        let prods = (0..i).map(|k| mul(&l[i][k], &z[k])).collect();
-        z[i] = bind(stmts, n_vars, minus_sum(&f[i], prods));
-    }
-    let mut y = vec![zero.clone(); n];
-    for i in 0..n {
-        // A reciprocal rather than a division: the pivot is usually ready
-        // long before f, so 1/d runs off the critical path.
-        y[i] = if is_zero(&z[i]) {
-            zero.clone()
-        } else {
-            let r = inverse(stmts, n_vars, &mut inv_d, &d[i], i);
-            mul(&z[i], &r)
-        };
-    }
-    // Lᵀ x = y, from the last row up.
-    let mut x = vec![zero; n];
-    for i in (0..n).rev() {
-        let prods = (i + 1..n).map(|k| mul(&l[k][i], &x[k])).collect();
-        x[i] = bind(stmts, n_vars, minus_sum(&y[i], prods));
-    }
-    x
+    fa
 }
 
 #[cfg(test)]

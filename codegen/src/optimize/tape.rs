@@ -18,6 +18,7 @@ enum Src {
     Speed(u32),
     State(u32),
     U(u32),
+    Rate(u32),
     Const(u32),
     Param(u32),
     Lit(f64),
@@ -101,6 +102,7 @@ impl Builder {
             Expr::Input(Input::Speed(i)) => Src::Speed(*i),
             Expr::Input(Input::State(i)) => Src::State(*i),
             Expr::Input(Input::U(i)) => Src::U(*i),
+            Expr::Input(Input::Rate(i)) => Src::Rate(*i),
             Expr::Input(Input::Const(k)) => Src::Const(*k),
             Expr::Input(Input::Param(i)) => Src::Param(*i),
             Expr::Var(v) => Src::Reg(vars[*v as usize]),
@@ -251,7 +253,7 @@ impl Tape {
         out: &mut [f64],
         regs: &mut Registers,
     ) -> Result<(), i32> {
-        self.exec(kind, [q, qd, &[], &[]], c, p, out, regs)
+        self.exec(kind, [q, qd, &[], &[], &[]], c, p, out, regs)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -271,7 +273,7 @@ impl Tape {
         let at = |a: usize, b: usize| &x[a.min(x.len())..b.min(x.len())];
         self.exec(
             kind,
-            [at(0, n), at(n, 2 * n), at(2 * n, x.len()), u],
+            [at(0, n), at(n, 2 * n), at(2 * n, x.len()), u, &[]],
             c,
             p,
             out,
@@ -279,11 +281,41 @@ impl Tape {
         )
     }
 
-    /// `s` = [q, q̇, z, u].
+    /// [`Tape::run_state`] for the implicit form's functions, which also
+    /// read the state's rate ẋ.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_implicit(
+        &self,
+        kind: Kind,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        c: &[f64],
+        out: &mut [f64],
+        regs: &mut Registers,
+    ) -> Result<(), i32> {
+        let n = self.nq;
+        let at = |a: usize, b: usize| &x[a.min(x.len())..b.min(x.len())];
+        self.exec(
+            kind,
+            [at(0, n), at(n, 2 * n), at(2 * n, x.len()), u, xdot],
+            c,
+            &[],
+            out,
+            regs,
+        )
+    }
+
+    /// The length of a function's result.
+    pub fn n_out(&self, kind: Kind) -> usize {
+        self.function(kind).n_out
+    }
+
+    /// `s` = [q, q̇, z, u, ẋ].
     fn exec(
         &self,
         kind: Kind,
-        [q, qd, z, u]: [&[f64]; 4],
+        [q, qd, z, u, xdot]: [&[f64]; 5],
         c: &[f64],
         p: &[f64],
         out: &mut [f64],
@@ -301,6 +333,7 @@ impl Tape {
                 Src::Speed(i) => qd[i as usize],
                 Src::State(i) => z[i as usize],
                 Src::U(i) => u[i as usize],
+                Src::Rate(i) => xdot[i as usize],
                 Src::Const(k) => c[k as usize],
                 Src::Param(i) => p[i as usize],
                 Src::Lit(x) => x,
