@@ -326,7 +326,7 @@ fn the_system_trait_mirrors_the_inherent_functions() {
         Err(sinew::Error::WrongLength)
     );
     // SAFETY: no arguments.
-    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 3);
+    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 4);
 }
 
 #[test]

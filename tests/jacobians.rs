@@ -304,3 +304,83 @@ fn exact_jacobians_match_differences_on_random_trees_with_inputs_and_states() {
     }
     assert!(models >= 40, "only {models} random models derived");
 }
+
+/// The model source a reference fixture was made for.
+fn fixture_source(name: &str) -> std::path::PathBuf {
+    for dir in [
+        "examples/models",
+        "tests/reference/trees",
+        "tests/reference/jacobians",
+    ] {
+        let p = root().join(dir).join(format!("{name}.rs"));
+        if p.exists() {
+            return p;
+        }
+    }
+    panic!("no model source for the fixture {name}")
+}
+
+#[test]
+fn exact_jacobians_match_sympy_at_every_reference_point() {
+    let dir = root().join("tests/reference/jacobians");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 11, "{} fixtures", files.len());
+    for path in files {
+        let fx: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let name = fx["model"].as_str().unwrap();
+        let model = sinew_codegen::parse_model_file(fixture_source(name)).unwrap();
+        let mut run = Run::new(&model);
+        let (nx, nu) = (run.nx(), run.program.nu);
+        let pnames: Vec<String> = run.program.parameters.iter().map(|p| p.0.clone()).collect();
+        let nums = |v: &serde_json::Value| -> Vec<f64> {
+            v.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        };
+        let mut worst: f64 = 0.0;
+        let points = fx["points"].as_array().unwrap();
+        assert!(points.len() >= 200, "{name}: {} points", points.len());
+        for pt in points {
+            let p: Vec<f64> = pnames
+                .iter()
+                .map(|n| pt["params"][n].as_f64().unwrap())
+                .collect();
+            run.tape
+                .run(Kind::Prepare, &[], &[], &[], &p, &mut run.c, &mut run.regs)
+                .unwrap();
+            let x: Vec<f64> = [nums(&pt["q"]), nums(&pt["qd"]), nums(&pt["z"])].concat();
+            let u = nums(&pt["u"]);
+            let j = run.call(Kind::Jacobian, &x, &u).unwrap();
+            let b = run.call(Kind::InputJacobian, &x, &u).unwrap();
+            for (what, got, rows, cols) in [("dxdot_dx", &j, nx, nx), ("dxdot_du", &b, nx, nu)] {
+                let want = pt[what].as_array().unwrap();
+                assert_eq!(want.len(), rows);
+                for (i, row) in want.iter().enumerate() {
+                    let row = nums(row);
+                    assert_eq!(row.len(), cols);
+                    for (k, w) in row.iter().enumerate() {
+                        let e = (got[i * cols + k] - w).abs() / w.abs().max(1.0);
+                        worst = worst.max(e);
+                        assert!(
+                            e <= 1e-10,
+                            "{name} {what}[{i}][{k}]: {} vs SymPy {w}",
+                            got[i * cols + k]
+                        );
+                    }
+                }
+            }
+        }
+        println!(
+            "{name}: {} points, worst |Δ|/max(1, |ref|) = {worst:.1e}",
+            points.len()
+        );
+    }
+}

@@ -141,6 +141,12 @@ void sphere_muscle_prepare(const double *SPHERE_MUSCLE_RESTRICT p, double *SPHER
     c[14] = t0;
     c[15] = p[1];
     c[16] = t2;
+    c[17] = 2.0 * p[0];
+    c[18] = -(2.0 * p[0]);
+    c[19] = 2.0 * p[1] * t0;
+    c[20] = -(p[0] * p[1]);
+    c[21] = 2.0 * p[0] * p[1];
+    c[22] = -(2.0 * p[1] * t0);
 }
 
 int sphere_muscle_mass_matrix(const double *SPHERE_MUSCLE_RESTRICT q, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT M) {
@@ -270,6 +276,228 @@ int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *
     y[0] = c[16] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
     for (int i = 0; i < 1; ++i) {
         if (!isfinite(y[i])) {
+            return SPHERE_MUSCLE_NON_FINITE;
+        }
+    }
+    return SPHERE_MUSCLE_OK;
+}
+
+int sphere_muscle_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT J) {
+    (void)u;
+    (void)t;
+    double t0, t1;
+    sphere_muscle_sincos(x[0], &t0, &t1);
+    const double t2 = c[1] * t0;
+    double t3, t4;
+    sphere_muscle_sincos(x[1], &t3, &t4);
+    const double t5 = c[1] * t0 * t4;
+    const double t6 = c[1] * t0 * t3;
+    const double t7 = c[1] * t1;
+    const double t8 = c[2] + t5;
+    const double t9 = c[3] + t6;
+    const double t10 = c[4] + t7;
+    const double t11 = t8 * t8 + t9 * t9 + t10 * t10;
+    const double t12 = sqrt(t11);
+    const double t13 = c[5] + t5;
+    const double t14 = c[6] + t6;
+    const double t15 = c[7] + t7;
+    const double t16 = t13 * t13 + t14 * t14 + t15 * t15;
+    const double t17 = sqrt(t16);
+    const double t18 = t0 * t0;
+    const double t19 = c[0] * t18;
+    const double t20 = x[3] * x[3];
+    const double t21 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 + c[18] * t0 * t15;
+    const double t22 = 1.0 / t17;
+    const double t23 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 + c[18] * t0 * t10;
+    const double t24 = 1.0 / t12;
+    const double t25 = 0.5 * t23 * t24 + 0.5 * t21 * t22;
+    const double t26 = c[18] * t0 * t3 * t13 + c[17] * t0 * t4 * t14;
+    const double t27 = c[18] * t0 * t3 * t8 + c[17] * t0 * t4 * t9;
+    const double t28 = 0.5 * t24 * t27 + 0.5 * t22 * t26;
+    const double t29 = c[19] * t0 * t1 * x[3];
+    const double t30 = c[8] + t12 + t17;
+    const double t31 = t4 * t13 + t3 * t14;
+    const double t32 = t1 * t31 - t0 * t15;
+    const double t33 = t4 * t8 + t3 * t9;
+    const double t34 = t1 * t33 - t0 * t10;
+    const double t35 = t22 * t32 + t24 * t34;
+    const double t37 = t4 * t14 - t3 * t13;
+    const double t38 = t4 * t9 - t3 * t8;
+    const double t39 = t22 * t37 + t24 * t38;
+    const double t40 = c[11] * t1 * x[2] * x[3] + c[10] * t30 * t39;
+    const double t41 = c[1] * t0 * t40;
+    const double t42 = 1.0 / (t11 * t12);
+    const double t43 = 1.0 / (t16 * t17);
+    const double t44 = c[1] * (c[10] * t25 * t35 + c[10] * t30 * (t24 * (c[1] - t1 * t10 - t0 * t33) - 0.5 * t23 * t34 * t42 + t22 * (c[1] - t1 * t15 - t0 * t31) - 0.5 * t21 * t32 * t43) + c[9] * (t1 * t1) * t20 + c[20] * t18 * t20);
+    const double t45 = c[1] * (c[10] * t28 * t35 + c[10] * t30 * (t1 * t24 * t38 - 0.5 * t27 * t34 * t42 + t1 * t22 * t37 - 0.5 * t26 * t32 * t43));
+    const double t46 = c[1] * t1 * t40 + c[1] * t0 * (c[10] * t25 * t39 + c[10] * t30 * (-(0.5 * t23 * t38 * t42) - 0.5 * t21 * t37 * t43) + c[21] * t0 * x[2] * x[3]);
+    const double t47 = c[1] * t0 * (c[10] * t28 * t39 + c[10] * t30 * (t24 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t27 * t38 * t42 + t22 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t26 * t37 * t43));
+    const double t48 = c[22] * t0 * t1 * x[3];
+    const double t49 = c[22] * t0 * t1 * x[2];
+    const double t50 = c[19] * t0 * t1;
+    if (!(c[0] > 0.0)) {
+        return SPHERE_MUSCLE_SINGULAR;
+    }
+    if (!(t19 > 0.0)) {
+        return SPHERE_MUSCLE_SINGULAR;
+    }
+    const double t51 = 1.0 / t19;
+    const double t52 = t41 * t51;
+    const double t54 = t46 - t50 * t52;
+    const double t55 = t54 * t51;
+    const double t56 = t44 * c[12];
+    const double t57 = t47 * t51;
+    const double t58 = t45 * c[12];
+    const double t59 = t48 * t51;
+    const double t60 = t49 * t51;
+    const double t61 = t29 * c[12];
+    J[0] = 0.0;
+    J[1] = 0.0;
+    J[2] = 1.0;
+    J[3] = 0.0;
+    J[4] = 0.0;
+    J[5] = 0.0;
+    J[6] = 0.0;
+    J[7] = 1.0;
+    J[8] = t56;
+    J[9] = t58;
+    J[10] = 0.0;
+    J[11] = t61;
+    J[12] = t55;
+    J[13] = t57;
+    J[14] = t59;
+    J[15] = t60;
+    for (int i = 0; i < 16; ++i) {
+        if (!isfinite(J[i])) {
+            return SPHERE_MUSCLE_NON_FINITE;
+        }
+    }
+    return SPHERE_MUSCLE_OK;
+}
+
+int sphere_muscle_input_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT B) {
+    (void)x;
+    (void)u;
+    (void)c;
+    (void)t;
+    (void)B;
+    return SPHERE_MUSCLE_OK;
+}
+
+int sphere_muscle_residual(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT xdot, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT r) {
+    (void)u;
+    (void)t;
+    double t0, t1, t2, t3;
+    sphere_muscle_sincos2(x[0], x[1], &t0, &t1, &t2, &t3);
+    const double t4 = c[1] * t0 * t3;
+    const double t5 = c[1] * t0 * t2;
+    const double t6 = c[1] * t1;
+    const double t7 = c[2] + t4;
+    const double t8 = c[3] + t5;
+    const double t9 = c[4] + t6;
+    const double t10 = t7 * t7 + t8 * t8 + t9 * t9;
+    const double t11 = sqrt(t10);
+    const double t12 = c[5] + t4;
+    const double t13 = c[6] + t5;
+    const double t14 = c[7] + t6;
+    const double t15 = t12 * t12 + t13 * t13 + t14 * t14;
+    const double t16 = sqrt(t15);
+    const double t17 = c[0] * (t0 * t0);
+    const double t18 = 1.0 / t16;
+    const double t19 = 1.0 / t11;
+    const double t20 = c[8] + t11 + t16;
+    const double t21 = c[1] * (c[9] * t0 * t1 * (x[3] * x[3]) + c[10] * t20 * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14) + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
+    const double t22 = c[1] * t0 * (c[11] * t1 * x[2] * x[3] + c[10] * t20 * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
+    r[0] = xdot[0] - x[2];
+    r[1] = xdot[1] - x[3];
+    r[2] = c[0] * xdot[2] - t21;
+    r[3] = t17 * xdot[3] - t22;
+    for (int i = 0; i < 4; ++i) {
+        if (!isfinite(r[i])) {
+            return SPHERE_MUSCLE_NON_FINITE;
+        }
+    }
+    return SPHERE_MUSCLE_OK;
+}
+
+int sphere_muscle_residual_jacobian_x(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT xdot, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT dr_dx) {
+    (void)u;
+    (void)t;
+    double t0, t1;
+    sphere_muscle_sincos(x[0], &t0, &t1);
+    const double t2 = c[1] * t0;
+    double t3, t4;
+    sphere_muscle_sincos(x[1], &t3, &t4);
+    const double t5 = c[1] * t0 * t4;
+    const double t6 = c[1] * t0 * t3;
+    const double t7 = c[1] * t1;
+    const double t8 = c[2] + t5;
+    const double t9 = c[3] + t6;
+    const double t10 = c[4] + t7;
+    const double t11 = t8 * t8 + t9 * t9 + t10 * t10;
+    const double t12 = sqrt(t11);
+    const double t13 = c[5] + t5;
+    const double t14 = c[6] + t6;
+    const double t15 = c[7] + t7;
+    const double t16 = t13 * t13 + t14 * t14 + t15 * t15;
+    const double t17 = sqrt(t16);
+    const double t18 = x[3] * x[3];
+    const double t19 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 + c[18] * t0 * t15;
+    const double t20 = 1.0 / t17;
+    const double t21 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 + c[18] * t0 * t10;
+    const double t22 = 1.0 / t12;
+    const double t23 = 0.5 * t21 * t22 + 0.5 * t19 * t20;
+    const double t24 = c[18] * t0 * t3 * t13 + c[17] * t0 * t4 * t14;
+    const double t25 = c[18] * t0 * t3 * t8 + c[17] * t0 * t4 * t9;
+    const double t26 = 0.5 * t22 * t25 + 0.5 * t20 * t24;
+    const double t27 = c[19] * t0 * t1 * x[3];
+    const double t28 = c[8] + t12 + t17;
+    const double t29 = t4 * t13 + t3 * t14;
+    const double t30 = t1 * t29 - t0 * t15;
+    const double t31 = t4 * t8 + t3 * t9;
+    const double t32 = t1 * t31 - t0 * t10;
+    const double t33 = t20 * t30 + t22 * t32;
+    const double t34 = t4 * t14 - t3 * t13;
+    const double t35 = t4 * t9 - t3 * t8;
+    const double t36 = t20 * t34 + t22 * t35;
+    const double t37 = 1.0 / (t11 * t12);
+    const double t38 = 1.0 / (t16 * t17);
+    const double t39 = c[1] * (c[10] * t23 * t33 + c[10] * t28 * (t22 * (c[1] - t1 * t10 - t0 * t31) - 0.5 * t21 * t32 * t37 + t20 * (c[1] - t1 * t15 - t0 * t29) - 0.5 * t19 * t30 * t38) + c[9] * (t1 * t1) * t18 + c[20] * (t0 * t0) * t18);
+    const double t40 = c[1] * (c[10] * t26 * t33 + c[10] * t28 * (t1 * t22 * t35 - 0.5 * t25 * t32 * t37 + t1 * t20 * t34 - 0.5 * t24 * t30 * t38));
+    const double t41 = c[1] * t1 * (c[11] * t1 * x[2] * x[3] + c[10] * t28 * t36) + c[1] * t0 * (c[10] * t23 * t36 + c[10] * t28 * (-(0.5 * t21 * t35 * t37) - 0.5 * t19 * t34 * t38) + c[21] * t0 * x[2] * x[3]);
+    const double t42 = c[1] * t0 * (c[10] * t26 * t36 + c[10] * t28 * (t22 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t25 * t35 * t37 + t20 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t24 * t34 * t38));
+    const double t43 = c[22] * t0 * t1 * x[3];
+    const double t44 = c[22] * t0 * t1 * x[2];
+    const double t45 = c[19] * t0 * t1;
+    dr_dx[0] = (-1.0);
+    dr_dx[1] = (-1.0);
+    dr_dx[2] = -t39;
+    dr_dx[3] = -t40;
+    dr_dx[4] = -t27;
+    dr_dx[5] = t45 * xdot[3] - t41;
+    dr_dx[6] = -t42;
+    dr_dx[7] = -t43;
+    dr_dx[8] = -t44;
+    for (int i = 0; i < 9; ++i) {
+        if (!isfinite(dr_dx[i])) {
+            return SPHERE_MUSCLE_NON_FINITE;
+        }
+    }
+    return SPHERE_MUSCLE_OK;
+}
+
+int sphere_muscle_residual_jacobian_xdot(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT xdot, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT dr_dxdot) {
+    (void)u;
+    (void)xdot;
+    (void)t;
+    const double t0 = sphere_muscle_sin(x[0]);
+    const double t1 = c[0] * (t0 * t0);
+    dr_dxdot[0] = 1.0;
+    dr_dxdot[1] = 1.0;
+    dr_dxdot[2] = c[0];
+    dr_dxdot[3] = t1;
+    for (int i = 0; i < 4; ++i) {
+        if (!isfinite(dr_dxdot[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }

@@ -50,15 +50,17 @@ extern "C" {
 
 #define SPHERE_MUSCLE_VERSION "0.1.0"
 /* Since ABI 2, <model>_energy returns a status code and writes T + V to *e.
-   Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u. */
-#define SPHERE_MUSCLE_ABI_VERSION 3u
+   Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u.
+   Since ABI 4, the exact jacobian, input_jacobian and the implicit form
+   (residual and its sparse Jacobians) are generated too. */
+#define SPHERE_MUSCLE_ABI_VERSION 4u
 
 #define SPHERE_MUSCLE_NQ 2
 #define SPHERE_MUSCLE_NZ 0
 #define SPHERE_MUSCLE_NX 4
 #define SPHERE_MUSCLE_NU 0
 #define SPHERE_MUSCLE_NP 10
-#define SPHERE_MUSCLE_NC 17
+#define SPHERE_MUSCLE_NC 23
 #define SPHERE_MUSCLE_NY 1
 
 #define SPHERE_MUSCLE_P_R 0
@@ -79,6 +81,26 @@ extern "C" {
 #define SPHERE_MUSCLE_SINGULAR 1
 #define SPHERE_MUSCLE_NON_FINITE 2
 #define SPHERE_MUSCLE_INVALID_PARAMETERS 3
+
+/* Structurally nonzero entries of sphere_muscle_residual_jacobian_x: row i holds entries
+   row_ptr[i] .. row_ptr[i + 1] - 1, in the columns cols[k]. */
+#define SPHERE_MUSCLE_RESIDUAL_JACOBIAN_X_NNZ 9
+static const int sphere_muscle_residual_jacobian_x_row_ptr[5] = {
+    0, 1, 2, 5, 9,
+};
+static const int sphere_muscle_residual_jacobian_x_cols[9] = {
+    2, 3, 0, 1, 3, 0, 1, 2, 3,
+};
+
+/* Structurally nonzero entries of sphere_muscle_residual_jacobian_xdot: row i holds entries
+   row_ptr[i] .. row_ptr[i + 1] - 1, in the columns cols[k]. */
+#define SPHERE_MUSCLE_RESIDUAL_JACOBIAN_XDOT_NNZ 4
+static const int sphere_muscle_residual_jacobian_xdot_row_ptr[5] = {
+    0, 1, 2, 3, 4,
+};
+static const int sphere_muscle_residual_jacobian_xdot_cols[4] = {
+    0, 1, 2, 3,
+};
 
 /* The ABI version of the compiled code, to compare with the macro. */
 uint32_t sphere_muscle_abi_version(void);
@@ -101,6 +123,26 @@ int sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *S
 
 /* The named outputs y[NY] at x and u. Returns 0, or 2 if a value is not finite. */
 int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT y);
+
+/* J = d xdot / d x, NX*NX row-major, exact (the rhs's LDL^T reused, never a
+   symbolic inverse). Returns 0, 1 if M is singular, 2 if not finite. */
+int sphere_muscle_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT J);
+
+/* B = d xdot / d u, NX*NU row-major (with NU = 0 it writes nothing). Returns 0,
+   1 if M is singular, 2 if not finite. */
+int sphere_muscle_input_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT B);
+
+/* The implicit form r[NX] = [qd' - v; M(q) v' - f(x, u); z' - g(x, u)] at x = [q; v; z]
+   and its rate xdot = [qd'; v'; z']. Returns 0, or 2 if not finite. */
+int sphere_muscle_residual(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT xdot, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT r);
+
+/* dr/dx: its RESIDUAL_JACOBIAN_X_NNZ structurally nonzero entries in CSR order
+   (the _row_ptr and _cols arrays above). Returns 0, or 2 if not finite. */
+int sphere_muscle_residual_jacobian_x(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT xdot, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT dr_dx);
+
+/* dr/dxdot: its RESIDUAL_JACOBIAN_XDOT_NNZ structurally nonzero entries in CSR
+   order (the _row_ptr and _cols arrays above). Returns 0, or 2 if not finite. */
+int sphere_muscle_residual_jacobian_xdot(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT xdot, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT dr_dxdot);
 
 /* Returns 0 if p[NP] satisfies the parameter constraints listed above, else 3 and,
    unless violated is NULL, the index of the first constraint it breaks in *violated. */

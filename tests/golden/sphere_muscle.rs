@@ -16,7 +16,7 @@ impl SphereMuscle {
     pub const NZ: usize = 0;
     pub const NU: usize = 0;
     pub const NP: usize = 10;
-    pub const NC: usize = 17;
+    pub const NC: usize = 23;
     pub const NY: usize = 1;
     pub const PARAMETERS: [&'static str; 10] = [
         "R",
@@ -55,10 +55,18 @@ impl SphereMuscle {
     ];
     /// [q; q̇; z] at the start of a simulation.
     pub const INITIAL_STATE: [f64; 4] = [1.2, 0.4, 0.5, -0.8];
+    /// CSR row pointers of `residual_jacobian_x`: row i's entries are `ptr[i]..ptr[i + 1]`.
+    pub const RESIDUAL_JACOBIAN_X_ROW_PTR: [usize; 5] = [0, 1, 2, 5, 9];
+    /// The column of each entry `residual_jacobian_x` stores.
+    pub const RESIDUAL_JACOBIAN_X_COLS: [usize; 9] = [2, 3, 0, 1, 3, 0, 1, 2, 3];
+    /// CSR row pointers of `residual_jacobian_xdot`: row i's entries are `ptr[i]..ptr[i + 1]`.
+    pub const RESIDUAL_JACOBIAN_XDOT_ROW_PTR: [usize; 5] = [0, 1, 2, 3, 4];
+    /// The column of each entry `residual_jacobian_xdot` stores.
+    pub const RESIDUAL_JACOBIAN_XDOT_COLS: [usize; 4] = [0, 1, 2, 3];
     /// The parameter-only constants; compute once per parameter set.
     #[inline]
-    pub fn prepare(p: &[f64; 10]) -> [f64; 17] {
-        let mut c: [f64; 17] = [0.0; 17];
+    pub fn prepare(p: &[f64; 10]) -> [f64; 23] {
+        let mut c: [f64; 23] = [0.0; 23];
         let t0 = p[0] * p[0];
         let t1 = 1.0 / (p[0] * p[0]);
         let t2 = p[0]
@@ -83,11 +91,17 @@ impl SphereMuscle {
         c[14] = t0;
         c[15] = p[1];
         c[16] = t2;
+        c[17] = 2.0 * p[0];
+        c[18] = -(2.0 * p[0]);
+        c[19] = 2.0 * p[1] * t0;
+        c[20] = -(p[0] * p[1]);
+        c[21] = 2.0 * p[0] * p[1];
+        c[22] = -(2.0 * p[1] * t0);
         c
     }
     /// M(q), row-major.
     #[inline]
-    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 17]) -> Result<[f64; 4], ::sinew::Error> {
+    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 23]) -> Result<[f64; 4], ::sinew::Error> {
         let mut m: [f64; 4] = [0.0; 4];
         let t0 = Self::sincos([q[0]])[0].0;
         m[0] = c[0];
@@ -104,7 +118,7 @@ impl SphereMuscle {
     pub fn forcing(
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 17],
+        c: &[f64; 23],
     ) -> Result<[f64; 2], ::sinew::Error> {
         let mut f: [f64; 2] = [0.0; 2];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
@@ -144,7 +158,7 @@ impl SphereMuscle {
         _t: f64,
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 17],
+        c: &[f64; 23],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut xdot: [f64; 4] = [0.0; 4];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
@@ -194,7 +208,7 @@ impl SphereMuscle {
     }
     /// T + V.
     #[inline]
-    pub fn energy(x: &[f64; 4], c: &[f64; 17]) -> Result<f64, ::sinew::Error> {
+    pub fn energy(x: &[f64; 4], c: &[f64; 23]) -> Result<f64, ::sinew::Error> {
         let mut energy: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
@@ -221,7 +235,7 @@ impl SphereMuscle {
     pub fn outputs(
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 17],
+        c: &[f64; 23],
     ) -> Result<[f64; 1], ::sinew::Error> {
         let mut y: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
@@ -240,6 +254,280 @@ impl SphereMuscle {
             return Err(::sinew::Error::NonFinite);
         }
         Ok(y)
+    }
+    /// ∂ẋ/∂x, NX × NX row-major, exact: M⁻¹(∂f/∂x − (∂M/∂x) q̈) by the rhs's LDLᵀ.
+    #[inline]
+    pub fn jacobian(
+        _t: f64,
+        x: &[f64; 4],
+        _u: &[f64; 0],
+        c: &[f64; 23],
+    ) -> Result<[f64; 16], ::sinew::Error> {
+        let mut j: [f64; 16] = [0.0; 16];
+        let [(t0, t1)] = Self::sincos([x[0]]);
+        let t2 = c[1] * t0;
+        let [(t3, t4)] = Self::sincos([x[1]]);
+        let t5 = c[1] * t0 * t4;
+        let t6 = c[1] * t0 * t3;
+        let t7 = c[1] * t1;
+        let t8 = c[2] + t5;
+        let t9 = c[3] + t6;
+        let t10 = c[4] + t7;
+        let t11 = t8 * t8 + t9 * t9 + t10 * t10;
+        let t12 = t11.sqrt();
+        let t13 = c[5] + t5;
+        let t14 = c[6] + t6;
+        let t15 = c[7] + t7;
+        let t16 = t13 * t13 + t14 * t14 + t15 * t15;
+        let t17 = t16.sqrt();
+        let t18 = t0 * t0;
+        let t19 = c[0] * t18;
+        let t20 = x[3] * x[3];
+        let t21 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 + c[18] * t0 * t15;
+        let t22 = 1.0 / t17;
+        let t23 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 + c[18] * t0 * t10;
+        let t24 = 1.0 / t12;
+        let t25 = 0.5 * t23 * t24 + 0.5 * t21 * t22;
+        let t26 = c[18] * t0 * t3 * t13 + c[17] * t0 * t4 * t14;
+        let t27 = c[18] * t0 * t3 * t8 + c[17] * t0 * t4 * t9;
+        let t28 = 0.5 * t24 * t27 + 0.5 * t22 * t26;
+        let t29 = c[19] * t0 * t1 * x[3];
+        let t30 = c[8] + t12 + t17;
+        let t31 = t4 * t13 + t3 * t14;
+        let t32 = t1 * t31 - t0 * t15;
+        let t33 = t4 * t8 + t3 * t9;
+        let t34 = t1 * t33 - t0 * t10;
+        let t35 = t22 * t32 + t24 * t34;
+        let t37 = t4 * t14 - t3 * t13;
+        let t38 = t4 * t9 - t3 * t8;
+        let t39 = t22 * t37 + t24 * t38;
+        let t40 = c[11] * t1 * x[2] * x[3] + c[10] * t30 * t39;
+        let t41 = c[1] * t0 * t40;
+        let t42 = 1.0 / (t11 * t12);
+        let t43 = 1.0 / (t16 * t17);
+        let t44 = c[1]
+            * (c[10] * t25 * t35
+                + c[10] * t30
+                    * (t24 * (c[1] - t1 * t10 - t0 * t33) - 0.5 * t23 * t34 * t42
+                        + t22 * (c[1] - t1 * t15 - t0 * t31) - 0.5 * t21 * t32 * t43)
+                + c[9] * (t1 * t1) * t20 + c[20] * t18 * t20);
+        let t45 = c[1]
+            * (c[10] * t28 * t35
+                + c[10] * t30
+                    * (t1 * t24 * t38 - 0.5 * t27 * t34 * t42 + t1 * t22 * t37
+                        - 0.5 * t26 * t32 * t43));
+        let t46 = c[1] * t1 * t40
+            + c[1] * t0
+                * (c[10] * t25 * t39
+                    + c[10] * t30 * (-(0.5 * t23 * t38 * t42) - 0.5 * t21 * t37 * t43)
+                    + c[21] * t0 * x[2] * x[3]);
+        let t47 = c[1] * t0
+            * (c[10] * t28 * t39
+                + c[10] * t30
+                    * (t24 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t27 * t38 * t42
+                        + t22 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t26 * t37 * t43));
+        let t48 = c[22] * t0 * t1 * x[3];
+        let t49 = c[22] * t0 * t1 * x[2];
+        let t50 = c[19] * t0 * t1;
+        if c[0] <= 0.0 || c[0].is_nan() {
+            return Err(::sinew::Error::SingularMassMatrix);
+        }
+        if t19 <= 0.0 || t19.is_nan() {
+            return Err(::sinew::Error::SingularMassMatrix);
+        }
+        let t51 = 1.0 / t19;
+        let t52 = t41 * t51;
+        let t54 = t46 - t50 * t52;
+        let t55 = t54 * t51;
+        let t56 = t44 * c[12];
+        let t57 = t47 * t51;
+        let t58 = t45 * c[12];
+        let t59 = t48 * t51;
+        let t60 = t49 * t51;
+        let t61 = t29 * c[12];
+        j[0] = 0.0;
+        j[1] = 0.0;
+        j[2] = 1.0;
+        j[3] = 0.0;
+        j[4] = 0.0;
+        j[5] = 0.0;
+        j[6] = 0.0;
+        j[7] = 1.0;
+        j[8] = t56;
+        j[9] = t58;
+        j[10] = 0.0;
+        j[11] = t61;
+        j[12] = t55;
+        j[13] = t57;
+        j[14] = t59;
+        j[15] = t60;
+        if !j.iter().all(|v| v.is_finite()) {
+            return Err(::sinew::Error::NonFinite);
+        }
+        Ok(j)
+    }
+    /// ∂ẋ/∂u, NX × NU row-major.
+    #[inline]
+    pub fn input_jacobian(
+        _t: f64,
+        _x: &[f64; 4],
+        _u: &[f64; 0],
+        _c: &[f64; 23],
+    ) -> Result<[f64; 0], ::sinew::Error> {
+        let b: [f64; 0] = [0.0; 0];
+        Ok(b)
+    }
+    /// The implicit form r = [q̇ − v; M v̇ − f; ż − g] at x = [q; v; z] and ẋ.
+    #[inline]
+    pub fn residual(
+        _t: f64,
+        x: &[f64; 4],
+        xdot: &[f64; 4],
+        _u: &[f64; 0],
+        c: &[f64; 23],
+    ) -> Result<[f64; 4], ::sinew::Error> {
+        let mut r: [f64; 4] = [0.0; 4];
+        let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
+        let t4 = c[1] * t0 * t3;
+        let t5 = c[1] * t0 * t2;
+        let t6 = c[1] * t1;
+        let t7 = c[2] + t4;
+        let t8 = c[3] + t5;
+        let t9 = c[4] + t6;
+        let t10 = t7 * t7 + t8 * t8 + t9 * t9;
+        let t11 = t10.sqrt();
+        let t12 = c[5] + t4;
+        let t13 = c[6] + t5;
+        let t14 = c[7] + t6;
+        let t15 = t12 * t12 + t13 * t13 + t14 * t14;
+        let t16 = t15.sqrt();
+        let t17 = c[0] * (t0 * t0);
+        let t18 = 1.0 / t16;
+        let t19 = 1.0 / t11;
+        let t20 = c[8] + t11 + t16;
+        let t21 = c[1]
+            * (c[9] * t0 * t1 * (x[3] * x[3])
+                + c[10] * t20
+                    * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14)
+                        + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
+        let t22 = c[1] * t0
+            * (c[11] * t1 * x[2] * x[3]
+                + c[10] * t20
+                    * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
+        r[0] = xdot[0] - x[2];
+        r[1] = xdot[1] - x[3];
+        r[2] = c[0] * xdot[2] - t21;
+        r[3] = t17 * xdot[3] - t22;
+        if !r.iter().all(|v| v.is_finite()) {
+            return Err(::sinew::Error::NonFinite);
+        }
+        Ok(r)
+    }
+    /// ∂r/∂x: the structurally nonzero entries, in the order of [`Self::RESIDUAL_JACOBIAN_X_ROW_PTR`] and [`Self::RESIDUAL_JACOBIAN_X_COLS`] (CSR).
+    #[inline]
+    pub fn residual_jacobian_x(
+        _t: f64,
+        x: &[f64; 4],
+        xdot: &[f64; 4],
+        _u: &[f64; 0],
+        c: &[f64; 23],
+    ) -> Result<[f64; 9], ::sinew::Error> {
+        let mut dr_dx: [f64; 9] = [0.0; 9];
+        let [(t0, t1)] = Self::sincos([x[0]]);
+        let t2 = c[1] * t0;
+        let [(t3, t4)] = Self::sincos([x[1]]);
+        let t5 = c[1] * t0 * t4;
+        let t6 = c[1] * t0 * t3;
+        let t7 = c[1] * t1;
+        let t8 = c[2] + t5;
+        let t9 = c[3] + t6;
+        let t10 = c[4] + t7;
+        let t11 = t8 * t8 + t9 * t9 + t10 * t10;
+        let t12 = t11.sqrt();
+        let t13 = c[5] + t5;
+        let t14 = c[6] + t6;
+        let t15 = c[7] + t7;
+        let t16 = t13 * t13 + t14 * t14 + t15 * t15;
+        let t17 = t16.sqrt();
+        let t18 = x[3] * x[3];
+        let t19 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 + c[18] * t0 * t15;
+        let t20 = 1.0 / t17;
+        let t21 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 + c[18] * t0 * t10;
+        let t22 = 1.0 / t12;
+        let t23 = 0.5 * t21 * t22 + 0.5 * t19 * t20;
+        let t24 = c[18] * t0 * t3 * t13 + c[17] * t0 * t4 * t14;
+        let t25 = c[18] * t0 * t3 * t8 + c[17] * t0 * t4 * t9;
+        let t26 = 0.5 * t22 * t25 + 0.5 * t20 * t24;
+        let t27 = c[19] * t0 * t1 * x[3];
+        let t28 = c[8] + t12 + t17;
+        let t29 = t4 * t13 + t3 * t14;
+        let t30 = t1 * t29 - t0 * t15;
+        let t31 = t4 * t8 + t3 * t9;
+        let t32 = t1 * t31 - t0 * t10;
+        let t33 = t20 * t30 + t22 * t32;
+        let t34 = t4 * t14 - t3 * t13;
+        let t35 = t4 * t9 - t3 * t8;
+        let t36 = t20 * t34 + t22 * t35;
+        let t37 = 1.0 / (t11 * t12);
+        let t38 = 1.0 / (t16 * t17);
+        let t39 = c[1]
+            * (c[10] * t23 * t33
+                + c[10] * t28
+                    * (t22 * (c[1] - t1 * t10 - t0 * t31) - 0.5 * t21 * t32 * t37
+                        + t20 * (c[1] - t1 * t15 - t0 * t29) - 0.5 * t19 * t30 * t38)
+                + c[9] * (t1 * t1) * t18 + c[20] * (t0 * t0) * t18);
+        let t40 = c[1]
+            * (c[10] * t26 * t33
+                + c[10] * t28
+                    * (t1 * t22 * t35 - 0.5 * t25 * t32 * t37 + t1 * t20 * t34
+                        - 0.5 * t24 * t30 * t38));
+        let t41 = c[1] * t1 * (c[11] * t1 * x[2] * x[3] + c[10] * t28 * t36)
+            + c[1] * t0
+                * (c[10] * t23 * t36
+                    + c[10] * t28 * (-(0.5 * t21 * t35 * t37) - 0.5 * t19 * t34 * t38)
+                    + c[21] * t0 * x[2] * x[3]);
+        let t42 = c[1] * t0
+            * (c[10] * t26 * t36
+                + c[10] * t28
+                    * (t22 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t25 * t35 * t37
+                        + t20 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t24 * t34 * t38));
+        let t43 = c[22] * t0 * t1 * x[3];
+        let t44 = c[22] * t0 * t1 * x[2];
+        let t45 = c[19] * t0 * t1;
+        dr_dx[0] = -1.0;
+        dr_dx[1] = -1.0;
+        dr_dx[2] = -t39;
+        dr_dx[3] = -t40;
+        dr_dx[4] = -t27;
+        dr_dx[5] = t45 * xdot[3] - t41;
+        dr_dx[6] = -t42;
+        dr_dx[7] = -t43;
+        dr_dx[8] = -t44;
+        if !dr_dx.iter().all(|v| v.is_finite()) {
+            return Err(::sinew::Error::NonFinite);
+        }
+        Ok(dr_dx)
+    }
+    /// ∂r/∂ẋ: the structurally nonzero entries, in the order of [`Self::RESIDUAL_JACOBIAN_XDOT_ROW_PTR`] and [`Self::RESIDUAL_JACOBIAN_XDOT_COLS`] (CSR).
+    #[inline]
+    pub fn residual_jacobian_xdot(
+        _t: f64,
+        x: &[f64; 4],
+        _xdot: &[f64; 4],
+        _u: &[f64; 0],
+        c: &[f64; 23],
+    ) -> Result<[f64; 4], ::sinew::Error> {
+        let mut dr_dxdot: [f64; 4] = [0.0; 4];
+        let t0 = Self::sincos([x[0]])[0].0;
+        let t1 = c[0] * (t0 * t0);
+        dr_dxdot[0] = 1.0;
+        dr_dxdot[1] = 1.0;
+        dr_dxdot[2] = c[0];
+        dr_dxdot[3] = t1;
+        if !dr_dxdot.iter().all(|v| v.is_finite()) {
+            return Err(::sinew::Error::NonFinite);
+        }
+        Ok(dr_dxdot)
     }
     /// Whether `p` satisfies the model's parameter constraints ([`Self::CONSTRAINTS`]).
     #[inline]
@@ -268,7 +556,103 @@ impl SphereMuscle {
         Ok(())
     }
 }
-impl ::sinew::StaticSystem<2, 4, 0, 10, 17, 1> for SphereMuscle {}
+impl ::sinew::StaticSystem<2, 4, 0, 10, 23, 1> for SphereMuscle {}
+impl ::sinew::Jacobians for SphereMuscle {
+    const RESIDUAL_JACOBIAN_X_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_ROW_PTR;
+    const RESIDUAL_JACOBIAN_X_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_COLS;
+    const RESIDUAL_JACOBIAN_XDOT_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_ROW_PTR;
+    const RESIDUAL_JACOBIAN_XDOT_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_COLS;
+    fn jacobian(
+        t: f64,
+        x: &[f64],
+        u: &[f64],
+        c: &[f64],
+        j: &mut [f64],
+    ) -> Result<(), ::sinew::Error> {
+        let out: &mut [f64; 16] = j.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        *out = Self::jacobian(
+            t,
+            x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+        )?;
+        Ok(())
+    }
+    fn input_jacobian(
+        t: f64,
+        x: &[f64],
+        u: &[f64],
+        c: &[f64],
+        b: &mut [f64],
+    ) -> Result<(), ::sinew::Error> {
+        let out: &mut [f64; 0] = b.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        *out = Self::input_jacobian(
+            t,
+            x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+        )?;
+        Ok(())
+    }
+    fn residual(
+        t: f64,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        c: &[f64],
+        r: &mut [f64],
+    ) -> Result<(), ::sinew::Error> {
+        let out: &mut [f64; 4] = r.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        *out = Self::residual(
+            t,
+            x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            xdot.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+        )?;
+        Ok(())
+    }
+    fn residual_jacobian_x(
+        t: f64,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        c: &[f64],
+        dr_dx: &mut [f64],
+    ) -> Result<(), ::sinew::Error> {
+        let out: &mut [f64; 9] = dr_dx
+            .try_into()
+            .map_err(|_| ::sinew::Error::WrongLength)?;
+        *out = Self::residual_jacobian_x(
+            t,
+            x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            xdot.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+        )?;
+        Ok(())
+    }
+    fn residual_jacobian_xdot(
+        t: f64,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        c: &[f64],
+        dr_dxdot: &mut [f64],
+    ) -> Result<(), ::sinew::Error> {
+        let out: &mut [f64; 4] = dr_dxdot
+            .try_into()
+            .map_err(|_| ::sinew::Error::WrongLength)?;
+        *out = Self::residual_jacobian_xdot(
+            t,
+            x.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            xdot.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            u.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+            c.try_into().map_err(|_| ::sinew::Error::WrongLength)?,
+        )?;
+        Ok(())
+    }
+}
 impl ::sinew::System for SphereMuscle {
     const NAME: &'static str = "sphere_muscle";
     const NQ: usize = 2;
@@ -278,7 +662,7 @@ impl ::sinew::System for SphereMuscle {
     const INPUTS: &'static [&'static str] = &Self::INPUTS;
     const INPUT_DEFAULTS: &'static [f64] = &Self::INPUT_DEFAULTS;
     const NP: usize = 10;
-    const NC: usize = 17;
+    const NC: usize = 23;
     const NY: usize = 1;
     const COORDINATES: &'static [&'static str] = &Self::COORDINATES;
     const PARAMETERS: &'static [&'static str] = &Self::PARAMETERS;
@@ -292,7 +676,7 @@ impl ::sinew::System for SphereMuscle {
     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), ::sinew::Error> {
         let p: &[f64; 10] = p.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         Self::check_parameters(p)?;
-        let out: &mut [f64; 17] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        let out: &mut [f64; 23] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         *out = Self::prepare(p);
         Ok(())
     }

@@ -4,8 +4,9 @@
 //!
 //! Stiff muscle dynamics (activation, tendon compliance) are where an
 //! explicit method's step size collapses; this solver takes the same
-//! generated rhs. Its Jacobian is a forward difference of the rhs (n + 1
-//! evaluations per Jacobian), so nothing beyond the rhs is needed.
+//! generated rhs. Its Jacobian is either a forward difference of the rhs
+//! (n + 1 evaluations per Jacobian, [`bdf`]) or the model's exact one
+//! ([`bdf_with_jacobian`], one call per Jacobian: sinew generates it).
 
 use std::cell::{Cell, RefCell};
 
@@ -31,10 +32,52 @@ pub fn bdf<F, O, R, E>(
     x0: &[f64],
     t_end: f64,
     opts: &Options,
+    observe: O,
+) -> Result<Stats, IntegrateError<E>>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    O: FnMut(f64, &[f64]) -> R,
+    R: Into<Flow>,
+{
+    type NoJacobian<E> = fn(f64, &[f64], &mut [f64]) -> Result<(), E>;
+    run::<F, NoJacobian<E>, O, R, E>(f, None, t0, x0, t_end, opts, observe)
+}
+
+/// [`bdf`] with the exact Jacobian: `jac(t, x, j)` writes ∂f/∂x into `j`,
+/// n × n row-major (a generated model's `jacobian`). It is evaluated once
+/// per Jacobian the solver asks for, instead of n + 1 rhs calls; an error
+/// of `jac` stops the run like one of `f`.
+pub fn bdf_with_jacobian<F, J, O, R, E>(
+    f: F,
+    jac: J,
+    t0: f64,
+    x0: &[f64],
+    t_end: f64,
+    opts: &Options,
+    observe: O,
+) -> Result<Stats, IntegrateError<E>>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    J: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    O: FnMut(f64, &[f64]) -> R,
+    R: Into<Flow>,
+{
+    run(f, Some(jac), t0, x0, t_end, opts, observe)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run<F, J, O, R, E>(
+    f: F,
+    jac: Option<J>,
+    t0: f64,
+    x0: &[f64],
+    t_end: f64,
+    opts: &Options,
     mut observe: O,
 ) -> Result<Stats, IntegrateError<E>>
 where
     F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    J: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
     O: FnMut(f64, &[f64]) -> R,
     R: Into<Flow>,
 {
@@ -61,11 +104,37 @@ where
         }
     };
     let eval = &eval;
-    // J·v by a forward difference. diffsol assembles the dense Jacobian
-    // column by column (J·e_j), so f(t, x) is cached across the columns.
+    let exact = jac.map(RefCell::new);
+    let jacobians = Cell::new(0usize);
+    let jacobians = &jacobians;
+    let failure = &failure;
+    // J·v by a forward difference, or by the exact J. diffsol assembles the
+    // dense Jacobian column by column (J·e_j), so f(t, x) (or J) is cached
+    // across the columns.
     let base = RefCell::new((f64::NAN, vec![f64::NAN; n], vec![0.0; n]));
+    let exact_at = RefCell::new((f64::NAN, vec![f64::NAN; n], vec![0.0; n * n]));
     let shifted = RefCell::new(vec![0.0; n]);
     let jacobian_times = move |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
+        if let Some(jac) = &exact {
+            let mut at = exact_at.borrow_mut();
+            if at.0 != t || at.1.as_slice() != x {
+                at.0 = t;
+                at.1.copy_from_slice(x);
+                if failure.borrow().is_some() {
+                    at.2.fill(f64::NAN);
+                } else {
+                    jacobians.set(jacobians.get() + 1);
+                    if let Err(e) = (jac.borrow_mut())(t, x, &mut at.2) {
+                        *failure.borrow_mut() = Some((t, x.to_vec(), e));
+                        at.2.fill(f64::NAN);
+                    }
+                }
+            }
+            for (yi, row) in y.iter_mut().zip(at.2.chunks(n)) {
+                *yi = row.iter().zip(v).map(|(a, b)| a * b).sum();
+            }
+            return;
+        }
         let v_norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
         if v_norm == 0.0 {
             y.fill(0.0);
@@ -147,6 +216,7 @@ where
     stats.accepted = counts.number_of_steps;
     stats.rejected = counts.number_of_error_test_failures;
     stats.rhs_evaluations = evaluations.get();
+    stats.jacobian_evaluations = jacobians.get();
     Ok(stats)
 }
 
@@ -207,6 +277,35 @@ mod tests {
         // A reference run at 1e-11 gives x(3000) = −1.5106069.
         assert!((last[0] + 1.5106069).abs() < 1e-3, "{last:?}");
         assert!(stats.accepted < 5000, "{stats:?}");
+    }
+
+    #[test]
+    fn the_exact_jacobian_replaces_the_differences() {
+        // A stiff linear chain: ẋ = A x with eigenvalues −1 and −1e4.
+        let f = |_t: f64, x: &[f64], xd: &mut [f64]| {
+            xd[0] = -x[0] + x[1];
+            xd[1] = -1e4 * x[1];
+            Ok::<(), ()>(())
+        };
+        let jac = |_t: f64, _x: &[f64], j: &mut [f64]| {
+            j.copy_from_slice(&[-1.0, 1.0, 0.0, -1e4]);
+            Ok::<(), ()>(())
+        };
+        let mut last = [0.0; 2];
+        let exact = bdf_with_jacobian(f, jac, 0.0, &[1.0, 1.0], 2.0, &opts(1e-8), |_, x| {
+            last = [x[0], x[1]]
+        })
+        .unwrap();
+        // x1 = e^(−1e4 t), x0 = e^(−t) + (e^(−t) − e^(−1e4 t))/(1e4 − 1).
+        let want = (-2.0f64).exp() * (1.0 + 1.0 / 9999.0);
+        assert!((last[0] - want).abs() < 1e-6, "{last:?}");
+        let differenced = bdf(f, 0.0, &[1.0, 1.0], 2.0, &opts(1e-8), |_, _| {}).unwrap();
+        assert!(exact.jacobian_evaluations > 0);
+        assert_eq!(differenced.jacobian_evaluations, 0);
+        assert!(
+            exact.rhs_evaluations < differenced.rhs_evaluations,
+            "{exact:?} vs {differenced:?}"
+        );
     }
 
     #[test]

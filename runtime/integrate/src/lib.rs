@@ -68,6 +68,8 @@ pub struct Stats {
     pub accepted: usize,
     pub rejected: usize,
     pub rhs_evaluations: usize,
+    /// Exact Jacobians evaluated (implicit methods given one).
+    pub jacobian_evaluations: usize,
 }
 
 /// Why a run stopped early.
