@@ -503,3 +503,152 @@ fn the_static_system_gives_the_array_functions_on_nalgebra_types() {
         D::outputs(&xa, &[], &cr).unwrap()
     );
 }
+
+/// Runs every derivative function of a generated model three ways: the
+/// generated Rust (through `sinew::Jacobians`), the tape, and the generated C.
+struct DerivativeCalls {
+    c_jac: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64) -> i32,
+    c_input_jac: unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *mut f64) -> i32,
+    c_residual: ImplicitFn,
+    c_rjx: ImplicitFn,
+    c_rjxd: ImplicitFn,
+}
+
+type ImplicitFn =
+    unsafe extern "C" fn(f64, *const f64, *const f64, *const f64, *const f64, *mut f64) -> i32;
+
+fn derivatives_agree<S: sinew::Jacobians>(file: &str, calls: DerivativeCalls) {
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    use sinew_codegen::optimize::{Kind, Program};
+    let path = format!("{}/models/{file}.rs", env!("CARGO_MANIFEST_DIR"));
+    let program = Program::build(&sinew_codegen::parse_model_file(path).unwrap());
+    let tape = Tape::new(&program);
+    let mut regs = Registers::default();
+    let mut c = vec![0.0; S::NC];
+    S::prepare(S::DEFAULTS, &mut c).unwrap();
+    let (nx, nu) = (S::INITIAL_STATE.len(), S::NU);
+    let u: Vec<f64> = S::INPUT_DEFAULTS.iter().map(|v| v + 0.3).collect();
+    let c_close = |a: &[f64], b: &[f64], what: &str| {
+        for (k, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(
+                close(*x, *y, 1e-12),
+                "{file} {what}[{k}]: C {x} vs Rust {y}"
+            );
+        }
+    };
+    let mut ran = 0;
+    for i in 0..20 {
+        let x: Vec<f64> = S::INITIAL_STATE
+            .iter()
+            .enumerate()
+            .map(|(k, v)| {
+                let w = ((i * 7 + k * 3) % 11) as f64 / 10.0 - 0.5;
+                v * (1.0 + 0.2 * w) + 0.05 * w
+            })
+            .collect();
+        let mut xdot = vec![0.0; nx];
+        if S::rhs(0.0, &x, &u, &c, &mut xdot).is_err() {
+            continue;
+        }
+        ran += 1;
+        let mut j = vec![0.0; nx * nx];
+        let mut b = vec![0.0; nx * nu];
+        S::jacobian(0.0, &x, &u, &c, &mut j).unwrap();
+        S::input_jacobian(0.0, &x, &u, &c, &mut b).unwrap();
+        let mut r = vec![0.0; nx];
+        S::residual(0.0, &x, &xdot, &u, &c, &mut r).unwrap();
+        let mut rjx = vec![0.0; S::RESIDUAL_JACOBIAN_X_COLS.len()];
+        let mut rjxd = vec![0.0; S::RESIDUAL_JACOBIAN_XDOT_COLS.len()];
+        S::residual_jacobian_x(0.0, &x, &xdot, &u, &c, &mut rjx).unwrap();
+        S::residual_jacobian_xdot(0.0, &x, &xdot, &u, &c, &mut rjxd).unwrap();
+        // The tape: the same operations in the same order, bit for bit.
+        for (kind, rust) in [(Kind::Jacobian, &j), (Kind::InputJacobian, &b)] {
+            let mut t = vec![0.0; rust.len()];
+            tape.run_state(kind, &x, &u, &c, &[], &mut t, &mut regs)
+                .unwrap();
+            assert_eq!(&t, rust, "{file} {kind:?}");
+        }
+        for (kind, rust) in [
+            (Kind::Residual, &r),
+            (Kind::ResidualJacobianX, &rjx),
+            (Kind::ResidualJacobianXdot, &rjxd),
+        ] {
+            let mut t = vec![0.0; rust.len()];
+            tape.run_implicit(kind, &x, &xdot, &u, &c, &mut t, &mut regs)
+                .unwrap();
+            assert_eq!(&t, rust, "{file} {kind:?}");
+        }
+        // The C, and the patterns the header and the Rust constants share.
+        let mut cj = vec![0.0; nx * nx];
+        let mut cb = vec![0.0; nx * nu];
+        let mut cr = vec![0.0; nx];
+        let mut cjx = vec![0.0; rjx.len()];
+        let mut cjxd = vec![0.0; rjxd.len()];
+        // SAFETY: every array has the length the model's sizes give.
+        unsafe {
+            let (xp, up, cp, xdp) = (x.as_ptr(), u.as_ptr(), c.as_ptr(), xdot.as_ptr());
+            assert_eq!((calls.c_jac)(0.0, xp, up, cp, cj.as_mut_ptr()), 0);
+            assert_eq!((calls.c_input_jac)(0.0, xp, up, cp, cb.as_mut_ptr()), 0);
+            assert_eq!((calls.c_residual)(0.0, xp, xdp, up, cp, cr.as_mut_ptr()), 0);
+            assert_eq!((calls.c_rjx)(0.0, xp, xdp, up, cp, cjx.as_mut_ptr()), 0);
+            assert_eq!((calls.c_rjxd)(0.0, xp, xdp, up, cp, cjxd.as_mut_ptr()), 0);
+        }
+        c_close(&cj, &j, "jacobian");
+        c_close(&cb, &b, "input_jacobian");
+        c_close(&cr, &r, "residual");
+        c_close(&cjx, &rjx, "residual_jacobian_x");
+        c_close(&cjxd, &rjxd, "residual_jacobian_xdot");
+    }
+    assert!(ran >= 15, "{file}: rhs failed at {} of 20 states", 20 - ran);
+    let pat = program
+        .function(Kind::ResidualJacobianX)
+        .pattern
+        .clone()
+        .unwrap();
+    assert_eq!(
+        S::RESIDUAL_JACOBIAN_X_ROW_PTR,
+        pat.row_pointers().as_slice()
+    );
+    let header = std::fs::read_to_string(format!("{}/{file}.h", sinew_examples::OUT_DIR)).unwrap();
+    let up = file.to_ascii_uppercase();
+    assert!(header.contains(&format!(
+        "#define {up}_RESIDUAL_JACOBIAN_X_NNZ {}",
+        pat.entries.len()
+    )));
+}
+
+#[test]
+fn the_derivatives_agree_between_generated_rust_c_and_the_tape() {
+    use sinew_examples::driven_pendulum::DrivenPendulum;
+    use sinew_examples::elbow_muscles::ElbowMuscles;
+    derivatives_agree::<SphereMuscle>(
+        "sphere_muscle",
+        DerivativeCalls {
+            c_jac: c::sphere_muscle_jacobian,
+            c_input_jac: c::sphere_muscle_input_jacobian,
+            c_residual: c::sphere_muscle_residual,
+            c_rjx: c::sphere_muscle_residual_jacobian_x,
+            c_rjxd: c::sphere_muscle_residual_jacobian_xdot,
+        },
+    );
+    derivatives_agree::<DrivenPendulum>(
+        "driven_pendulum",
+        DerivativeCalls {
+            c_jac: c::driven_pendulum_jacobian,
+            c_input_jac: c::driven_pendulum_input_jacobian,
+            c_residual: c::driven_pendulum_residual,
+            c_rjx: c::driven_pendulum_residual_jacobian_x,
+            c_rjxd: c::driven_pendulum_residual_jacobian_xdot,
+        },
+    );
+    derivatives_agree::<ElbowMuscles>(
+        "elbow_muscles",
+        DerivativeCalls {
+            c_jac: c::elbow_muscles_jacobian,
+            c_input_jac: c::elbow_muscles_input_jacobian,
+            c_residual: c::elbow_muscles_residual,
+            c_rjx: c::elbow_muscles_residual_jacobian_x,
+            c_rjxd: c::elbow_muscles_residual_jacobian_xdot,
+        },
+    );
+}

@@ -77,6 +77,76 @@ pub mod c {
         rigid_body_3d_check_parameters,
         rigid_body_3d_abi_version
     );
+    /// The exact derivatives and the implicit form (ABI 4).
+    macro_rules! c_derivatives {
+        ($jac:ident, $input_jac:ident, $residual:ident, $rjx:ident, $rjxd:ident) => {
+            unsafe extern "C" {
+                pub fn $jac(
+                    t: f64,
+                    x: *const f64,
+                    u: *const f64,
+                    c: *const f64,
+                    j: *mut f64,
+                ) -> i32;
+                pub fn $input_jac(
+                    t: f64,
+                    x: *const f64,
+                    u: *const f64,
+                    c: *const f64,
+                    b: *mut f64,
+                ) -> i32;
+                pub fn $residual(
+                    t: f64,
+                    x: *const f64,
+                    xdot: *const f64,
+                    u: *const f64,
+                    c: *const f64,
+                    r: *mut f64,
+                ) -> i32;
+                pub fn $rjx(
+                    t: f64,
+                    x: *const f64,
+                    xdot: *const f64,
+                    u: *const f64,
+                    c: *const f64,
+                    dr_dx: *mut f64,
+                ) -> i32;
+                pub fn $rjxd(
+                    t: f64,
+                    x: *const f64,
+                    xdot: *const f64,
+                    u: *const f64,
+                    c: *const f64,
+                    dr_dxdot: *mut f64,
+                ) -> i32;
+            }
+        };
+    }
+    c_derivatives!(
+        sphere_muscle_jacobian,
+        sphere_muscle_input_jacobian,
+        sphere_muscle_residual,
+        sphere_muscle_residual_jacobian_x,
+        sphere_muscle_residual_jacobian_xdot
+    );
+    c_derivatives!(
+        driven_pendulum_jacobian,
+        driven_pendulum_input_jacobian,
+        driven_pendulum_residual,
+        driven_pendulum_residual_jacobian_x,
+        driven_pendulum_residual_jacobian_xdot
+    );
+    c_derivatives!(
+        elbow_muscles_jacobian,
+        elbow_muscles_input_jacobian,
+        elbow_muscles_residual,
+        elbow_muscles_residual_jacobian_x,
+        elbow_muscles_residual_jacobian_xdot
+    );
+    unsafe extern "C" {
+        pub fn driven_pendulum_prepare(p: *const f64, c: *mut f64);
+        pub fn elbow_muscles_prepare(p: *const f64, c: *mut f64);
+    }
     c_model!(
         cylinder_muscle_prepare,
         cylinder_muscle_mass_matrix,
@@ -112,6 +182,16 @@ pub mod elbow_wrap {
 /// The seed's muscle with true tangent points.
 pub mod sphere_muscle_wrapped {
     include!(concat!(env!("OUT_DIR"), "/sphere_muscle_wrapped.rs"));
+}
+
+/// A pendulum driven through a lagging motor torque (an input and a state).
+pub mod driven_pendulum {
+    include!(concat!(env!("OUT_DIR"), "/driven_pendulum.rs"));
+}
+
+/// A forearm lifted by a flexor and an extensor: De Groote musculotendons.
+pub mod elbow_muscles {
+    include!(concat!(env!("OUT_DIR"), "/elbow_muscles.rs"));
 }
 
 /// The directory build.rs generated into (for tests that compile the C again).

@@ -14,6 +14,8 @@ use sinew_codegen::optimize::{Kind, Program};
 pub trait Functions {
     fn prepare(&mut self, p: &[f64], c: &mut [f64]) -> Result<(), i32>;
     fn rhs(&mut self, x: &[f64], u: &[f64], c: &[f64], xdot: &mut [f64]) -> Result<(), i32>;
+    /// ∂ẋ/∂x, NX × NX row-major.
+    fn jacobian(&mut self, x: &[f64], u: &[f64], c: &[f64], j: &mut [f64]) -> Result<(), i32>;
     fn energy(&mut self, x: &[f64], c: &[f64]) -> Result<f64, i32>;
     fn outputs(&mut self, x: &[f64], u: &[f64], c: &[f64], y: &mut [f64]) -> Result<(), i32>;
 }
@@ -44,6 +46,10 @@ impl Functions for TapeFunctions {
         self.tape
             .run_state(Kind::Rhs, x, u, c, &[], xdot, &mut self.regs)
     }
+    fn jacobian(&mut self, x: &[f64], u: &[f64], c: &[f64], j: &mut [f64]) -> Result<(), i32> {
+        self.tape
+            .run_state(Kind::Jacobian, x, u, c, &[], j, &mut self.regs)
+    }
     fn energy(&mut self, x: &[f64], c: &[f64]) -> Result<f64, i32> {
         let mut e = [0.0];
         self.tape
@@ -72,6 +78,7 @@ type AbiFn = unsafe extern "C" fn() -> u32;
 struct CFunctions {
     prepare: PrepareFn,
     rhs: RhsFn,
+    jacobian: RhsFn,
     energy: EnergyFn,
     outputs: OutputsFn,
     /// (np, nc, nx, ny, nu)
@@ -116,6 +123,7 @@ impl CFunctions {
             Ok(CFunctions {
                 prepare: get(&lib, &symbol("prepare"))?,
                 rhs: get(&lib, &symbol("rhs"))?,
+                jacobian: get(&lib, &symbol("jacobian"))?,
                 energy: get(&lib, &symbol("energy"))?,
                 outputs: get(&lib, &symbol("outputs"))?,
                 sizes: (program.np, program.nc, program.nx(), program.ny, program.nu),
@@ -229,6 +237,20 @@ impl Functions for CFunctions {
         ]);
         // SAFETY: as above.
         match unsafe { (self.rhs)(0.0, x.as_ptr(), u.as_ptr(), c.as_ptr(), xdot.as_mut_ptr()) } {
+            0 => Ok(()),
+            code => Err(code),
+        }
+    }
+    fn jacobian(&mut self, x: &[f64], u: &[f64], c: &[f64], j: &mut [f64]) -> Result<(), i32> {
+        let (_, nc, nx, _, nu) = self.sizes;
+        Self::assert_lengths(&[
+            ("x", x.len(), nx),
+            ("u", u.len(), nu),
+            ("c", c.len(), nc),
+            ("J", j.len(), nx * nx),
+        ]);
+        // SAFETY: as above.
+        match unsafe { (self.jacobian)(0.0, x.as_ptr(), u.as_ptr(), c.as_ptr(), j.as_mut_ptr()) } {
             0 => Ok(()),
             code => Err(code),
         }

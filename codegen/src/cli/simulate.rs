@@ -36,6 +36,10 @@ pub struct Args {
     /// (implicit, for stiff models; needs the `bdf` feature).
     #[arg(long, default_value = "dop853")]
     pub method: String,
+    /// The Jacobian `--method bdf` uses: exact (the model's generated
+    /// jacobian) or differences (forward differences of the rhs).
+    #[arg(long, default_value = "exact")]
+    pub jacobian: String,
     /// The most integrator steps (accepted and rejected) before giving up.
     #[arg(long, default_value_t = 1_000_000)]
     pub max_steps: usize,
@@ -287,11 +291,29 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let mut c = vec![0.0; program.nc];
     fns.prepare(&params, &mut c)
         .map_err(|_| "prepare failed".to_string())?;
+    let exact_jacobian = match a.jacobian.as_str() {
+        "exact" => true,
+        "differences" => false,
+        other => {
+            return Err(format!(
+                "--jacobian must be exact or differences, not `{other}`"
+            ));
+        }
+    };
+    // rhs and the Jacobian share the backend (one call at a time).
+    let fns = std::cell::RefCell::new(fns);
 
     let mut ubuf = u0.clone();
     let mut rhs = |t: f64, x: &[f64], out: &mut [f64]| -> Result<(), RhsError> {
         inputs.at(t, &mut ubuf);
-        fns.rhs(x, &ubuf, &c, out).map_err(RhsError)
+        fns.borrow_mut().rhs(x, &ubuf, &c, out).map_err(RhsError)
+    };
+    let mut ujac = u0.clone();
+    let mut jacobian = |t: f64, x: &[f64], out: &mut [f64]| -> Result<(), RhsError> {
+        inputs.at(t, &mut ujac);
+        fns.borrow_mut()
+            .jacobian(x, &ujac, &c, out)
+            .map_err(RhsError)
     };
 
     // Samples on the output grid, from the dense output.
@@ -370,7 +392,14 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 traj.record(t, x);
             })
         }
-        "bdf" => bdf(&mut rhs, &x0, a, &mut traj, &mut progress),
+        "bdf" => bdf(
+            &mut rhs,
+            exact_jacobian.then_some(&mut jacobian),
+            &x0,
+            a,
+            &mut traj,
+            &mut progress,
+        ),
         other => {
             return Err(format!(
                 "--method must be dop853, dopri5, rk4 or bdf, not `{other}`"
@@ -400,6 +429,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let mut u = u0.clone();
     for (t, x) in traj.t.iter().zip(&traj.x) {
         inputs.at(*t, &mut u);
+        let mut fns = fns.borrow_mut();
         fns.outputs(x, &u, &c, &mut y)
             .map_err(|_| format!("an output is not finite at t = {t}"))?;
         let e = fns
@@ -455,12 +485,16 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let mut stdout = std::io::stdout().lock();
     let _ = writeln!(
         stdout,
-        "{}: t = 0..{} s, {} steps ({} rejected), {} rhs evaluations{}, max relative energy drift {:.2e}, {:.1} ms; wrote {} and {} plots",
+        "{}: t = 0..{} s, {} steps ({} rejected), {} rhs evaluations{}{}, max relative energy drift {:.2e}, {:.1} ms; wrote {} and {} plots",
         model.name,
         a.t_end,
         stats.accepted,
         stats.rejected,
         stats.rhs_evaluations,
+        match stats.jacobian_evaluations {
+            0 => String::new(),
+            n => format!(", {n} exact Jacobians"),
+        },
         match events {
             0 => String::new(),
             1 => ", 1 switch located".to_string(),
@@ -625,6 +659,7 @@ impl<'a> Switches<'a> {
 #[cfg(feature = "bdf")]
 fn bdf(
     rhs: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>,
+    jacobian: Option<&mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>>,
     x0: &[f64],
     a: &Args,
     traj: &mut integrate::Trajectory,
@@ -637,18 +672,25 @@ fn bdf(
         ..Options::default()
     };
     let mut prev: Option<(f64, Vec<f64>)> = None;
-    integrate::implicit::bdf(rhs, 0.0, x0, a.t_end, &opts, |t, x| {
+    let observe = |t: f64, x: &[f64]| {
         progress.update(t);
         if let Some((t0, x_0)) = &prev {
             traj.sample_linear(*t0, x_0, t, x);
         }
         prev = Some((t, x.to_vec()));
-    })
+    };
+    match jacobian {
+        Some(jac) => {
+            integrate::implicit::bdf_with_jacobian(rhs, jac, 0.0, x0, a.t_end, &opts, observe)
+        }
+        None => integrate::implicit::bdf(rhs, 0.0, x0, a.t_end, &opts, observe),
+    }
 }
 
 #[cfg(not(feature = "bdf"))]
 fn bdf(
     _rhs: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>,
+    _jacobian: Option<&mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>>,
     _x0: &[f64],
     _a: &Args,
     _traj: &mut integrate::Trajectory,

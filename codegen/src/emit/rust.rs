@@ -486,7 +486,7 @@ fn body(p: &Program, f: &Function) -> TokenStream {
                     let a = expr(p, f.kind, arg);
                     quote!(let [(#s, #c)] = Self::sincos([#a]);)
                 } else {
-                    let a = wrap(p, f.kind, arg, 6);
+                    let a = receiver(p, f.kind, arg);
                     quote!(let (#s, #c) = #a.sin_cos();)
                 }
             }
@@ -496,7 +496,7 @@ fn body(p: &Program, f: &Function) -> TokenStream {
                 quote!(#out[#i] = #e;)
             }
             Stmt::RequirePivot { value, scale, code } => {
-                let v = wrap(p, f.kind, value, 6);
+                let v = receiver(p, f.kind, value);
                 let err = error(*code);
                 match scale {
                     Some(sc) => {
@@ -536,7 +536,7 @@ fn body(p: &Program, f: &Function) -> TokenStream {
                     }
                 };
                 quote! {
-                    let v = #v;
+                    let v: f64 = #v;
                     if #failed || v.is_nan() {
                         return Err(::sinew::Error::InvalidParameters {
                             constraint: Self::CONSTRAINTS[#i],
@@ -578,6 +578,22 @@ fn prec(e: &Expr) -> u8 {
         Expr::Lit(v) if *v < 0.0 => 3,
         Expr::Select(..) => 0,
         _ => 6,
+    }
+}
+
+/// `e` as the receiver of a method call: a literal gets its type, which
+/// rustc cannot infer for `(-0.25).atan2(x)`.
+fn receiver(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
+    match e {
+        Expr::Lit(v) if *v < 0.0 => {
+            let a = Literal::f64_suffixed(-v);
+            quote!((-#a))
+        }
+        Expr::Lit(v) => {
+            let a = Literal::f64_suffixed(*v);
+            quote!(#a)
+        }
+        _ => wrap(p, kind, e, 6),
     }
 }
 
@@ -656,7 +672,7 @@ fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
             quote!(#a / #b)
         }
         Expr::Sqrt(a) => {
-            let a = wrap(p, kind, a, 6);
+            let a = receiver(p, kind, a);
             quote!(#a.sqrt())
         }
         Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
@@ -668,16 +684,16 @@ fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
             }
         }
         Expr::Call(f, a) => {
-            let a = wrap(p, kind, a, 6);
+            let a = receiver(p, kind, a);
             let m = Ident::new(rust_method(*f), Span::call_site());
             quote!(#a.#m())
         }
         Expr::Atan2(y, x) => {
-            let (y, x) = (wrap(p, kind, y, 6), expr(p, kind, x));
+            let (y, x) = (receiver(p, kind, y), expr(p, kind, x));
             quote!(#y.atan2(#x))
         }
         Expr::Powf(b, x) => {
-            let (b, x) = (wrap(p, kind, b, 6), expr(p, kind, x));
+            let (b, x) = (receiver(p, kind, b), expr(p, kind, x));
             quote!(#b.powf(#x))
         }
         Expr::Select(c, a, b) => {
