@@ -673,3 +673,114 @@ fn eval_answers_a_non_utf8_line_and_goes_on() {
     );
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn eval_jacobian_answers_the_exact_derivatives() {
+    // driven_pendulum: θ̈ = (−m g l sin θ + τ − c θ̇)/(m l²), τ̇ = (u − τ)/T_m.
+    let model = support::model_path("driven_pendulum");
+    let line = "{\"q\":[0.3],\"qd\":[0.1],\"z\":[0.2],\"u\":[0.5]}\n";
+    let (code, out, err) = sinew(&["eval", "--jacobian", model.to_str().unwrap()], line);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let a: Vec<Vec<f64>> = serde_json::from_value(v["dxdot_dx"].clone()).unwrap();
+    let b: Vec<Vec<f64>> = serde_json::from_value(v["dxdot_du"].clone()).unwrap();
+    let (m, l, g, c, t_m) = (1.5, 0.4, 9.81, 0.02, 0.05);
+    let ml2 = m * l * l;
+    let want_a = [
+        [0.0, 1.0, 0.0],
+        [-g / l * 0.3f64.cos(), -c / ml2, 1.0 / ml2],
+        [0.0, 0.0, -1.0 / t_m],
+    ];
+    for (row, want) in a.iter().zip(&want_a) {
+        for (x, y) in row.iter().zip(want) {
+            assert!(support::close(*x, *y, 1e-13), "{a:?}");
+        }
+    }
+    assert_eq!(b.len(), 3);
+    assert!(support::close(b[2][0], 1.0 / t_m, 1e-13) && b[0][0] == 0.0 && b[1][0] == 0.0);
+    // Without the flag, no Jacobians; a model without inputs has no dxdot_du.
+    let (_, out, _) = sinew(&["eval", model.to_str().unwrap()], line);
+    assert!(!out.contains("dxdot_dx"));
+    let seed = support::model_path("sphere_muscle");
+    let (code, out, _) = sinew(
+        &["eval", "--jacobian", seed.to_str().unwrap()],
+        "{\"q\":[1.2,0.1],\"qd\":[0.5,0.2]}\n{\"q\":[1.2,0.1],\"qd\":[0.5,0.2],\"params\":{\"R\":-1}}\n",
+    );
+    assert_eq!(code, 1);
+    let lines: Vec<&str> = out.lines().collect();
+    assert!(lines[0].contains("\"dxdot_dx\":[[") && !lines[0].contains("dxdot_du"));
+    assert!(lines[1].contains("\"error\""), "{}", lines[1]);
+}
+
+#[test]
+fn linearize_finds_the_pendulums_equilibrium_and_its_modes() {
+    let model = support::model_path("driven_pendulum");
+    let dir = temp_dir("linearize");
+    let json = dir.join("lin.json");
+    let (code, out, err) = sinew(
+        &[
+            "linearize",
+            model.to_str().unwrap(),
+            "--at",
+            "theta=0.6",
+            "--speeds",
+            "theta=1",
+            "--equilibrium",
+            "--out",
+            json.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("static equilibrium") && out.contains("ζ = "),
+        "{out}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let x = flat_f64(&v["x"]);
+    assert!(x.iter().all(|v| v.abs() < 1e-12), "equilibrium {x:?}");
+    // s² + (c/ml²) s + g/l around the hanging pendulum, and −1/T_m.
+    let (m, l, g, c, t_m) = (1.5, 0.4, 9.81, 0.02, 0.05);
+    let wn = f64::sqrt(g / l);
+    let zeta = c / (m * l * l) / (2.0 * wn);
+    let modes = v["eigenvalues"].as_array().unwrap();
+    assert_eq!(modes.len(), 3);
+    let real: Vec<_> = modes.iter().filter(|m| m["kind"] == "real").collect();
+    assert_eq!(real.len(), 1);
+    assert!(support::close(
+        real[0]["re"].as_f64().unwrap(),
+        -1.0 / t_m,
+        1e-12
+    ));
+    for osc in modes.iter().filter(|m| m["kind"] == "oscillatory") {
+        let w = osc["natural_frequency_rad_s"].as_f64().unwrap();
+        let z = osc["damping_ratio"].as_f64().unwrap();
+        assert!(
+            support::close(w, wn, 1e-12) && support::close(z, zeta, 1e-10),
+            "{osc}"
+        );
+    }
+    assert_eq!(v["B"][2][0].as_f64().unwrap(), 1.0 / t_m);
+}
+
+#[test]
+fn linearize_reports_bad_input_in_one_line() {
+    let model = support::model_path("driven_pendulum");
+    let seed = support::model_path("sphere_muscle");
+    for (m, args, needle) in [
+        (&model, vec!["--at", "phi=1"], "--at: unknown name `phi`"),
+        (&model, vec!["--input", "command=x"], "is not a number"),
+        (&seed, vec!["--input", "u=1"], "has no inputs"),
+        (&seed, vec!["--set", "R=-1"], "violate"),
+    ] {
+        let mut all = vec!["linearize", m.to_str().unwrap()];
+        all.extend(args);
+        all.extend(["--out", "/dev/null/x.json"]);
+        let (code, _, err) = sinew(&all, "");
+        assert_eq!(code, 1, "{all:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{all:?}: {err}");
+    }
+}

@@ -5,8 +5,10 @@ use std::io::{BufRead, Write};
 use serde_json::{Map, Value, json};
 use sinew_codegen::Model;
 
-pub fn run(model: &Model) -> i32 {
+pub fn run(model: &Model, jacobian: bool) -> i32 {
     let evaluator = model.evaluator();
+    // The exact Jacobians come from the generated program (through the tape).
+    let mut derivatives = jacobian.then(|| super::linearize::Derivatives::new(model));
     let stdin = std::io::stdin().lock();
     let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
     let mut failed = false;
@@ -24,7 +26,12 @@ pub fn run(model: &Model) -> i32 {
         let text = String::from_utf8(bytes);
         let reply = match text {
             Ok(line) if line.trim().is_empty() => continue,
-            Ok(line) => eval_line(model, &evaluator, line.trim_end_matches('\r')),
+            Ok(line) => eval_line(
+                model,
+                &evaluator,
+                derivatives.as_mut(),
+                line.trim_end_matches('\r'),
+            ),
             Err(_) => Err("the line is not valid UTF-8".to_string()),
         };
         let reply = match reply {
@@ -72,6 +79,7 @@ fn numbers_of(v: Option<&Value>, what: &str, n: usize, of: &str) -> Result<Vec<f
 fn eval_line(
     model: &Model,
     ev: &sinew_codegen::model::ModelEvaluator,
+    derivatives: Option<&mut super::linearize::Derivatives>,
     line: &str,
 ) -> Result<Value, String> {
     let v: Value = serde_json::from_str(line).map_err(|e| format!("invalid JSON: {e}"))?;
@@ -135,6 +143,16 @@ fn eval_line(
     let mut reply = json!({ "M": m, "f": e.forcing, "qdd": e.qdd, "T": e.kinetic_energy, "V": e.potential_energy, "outputs": outputs });
     if model.nz() > 0 {
         reply["zdot"] = json!(e.zdot);
+    }
+    if let Some(d) = derivatives {
+        d.prepare(&params)?;
+        let x: Vec<f64> = [q, qd, z].concat();
+        let (a, b) = d.jacobians(&x, &u)?;
+        let nx = x.len();
+        reply["dxdot_dx"] = super::linearize::rows(&a, nx, nx);
+        if model.nu() > 0 {
+            reply["dxdot_du"] = super::linearize::rows(&b, model.nu(), nx);
+        }
     }
     Ok(reply)
 }

@@ -5,6 +5,7 @@ mod backend;
 mod bitmap_text;
 mod emit;
 mod eval;
+mod linearize;
 mod picture;
 mod plots;
 mod show;
@@ -39,6 +40,10 @@ enum Command {
     Eval {
         /// The model file.
         model: String,
+        /// Also answer the exact Jacobians: "dxdot_dx" (NX rows) and, with
+        /// inputs, "dxdot_du".
+        #[arg(long)]
+        jacobian: bool,
     },
     /// Write the generated Rust, C (header and source) and JSON manifest.
     Emit {
@@ -61,6 +66,14 @@ enum Command {
         #[command(flatten)]
         args: simulate::Args,
     },
+    /// A = ∂ẋ/∂x and B = ∂ẋ/∂u at a state or at the static equilibrium,
+    /// their eigenvalues (natural frequencies, damping ratios), as JSON.
+    Linearize {
+        /// The model file.
+        model: String,
+        #[command(flatten)]
+        args: linearize::Args,
+    },
     /// Evaluate the outputs over a range of one coordinate and write
     /// DIR/sweep.csv and a plot per output (moment arms against angle).
     Sweep {
@@ -82,7 +95,8 @@ pub fn run() -> i32 {
     };
     match cli.command {
         Command::Show { model, latex } => with_model(&model, |m| show::run(m, latex)),
-        Command::Eval { model } => with_model(&model, eval::run),
+        Command::Eval { model, jacobian } => with_model(&model, |m| eval::run(m, jacobian)),
+        Command::Linearize { model, args } => with_model(&model, |m| linearize::run(m, &args)),
         Command::Emit {
             model,
             out,
