@@ -8,7 +8,7 @@ mod support;
 
 use sinew_codegen::Model;
 use sinew_codegen::optimize::tape::{Registers, Tape};
-use sinew_codegen::optimize::{Kind, Program};
+use sinew_codegen::optimize::{Derivatives, Kind, Program};
 use support::{Rng, random_tree, root};
 
 /// A model ready to run through the tape, with its parameters prepared.
@@ -21,7 +21,7 @@ struct Run {
 
 impl Run {
     fn new(model: &Model) -> Run {
-        let program = Program::build(model);
+        let program = Program::build_with(model, Derivatives::On);
         let tape = Tape::new(&program);
         let mut regs = Registers::default();
         let mut c = vec![0.0; program.nc];
@@ -383,4 +383,83 @@ fn exact_jacobians_match_sympy_at_every_reference_point() {
             points.len()
         );
     }
+}
+
+#[test]
+fn the_derivatives_can_be_left_out_of_the_generated_code() {
+    let model =
+        sinew_codegen::parse_model_file(root().join("examples/models/driven_pendulum.rs")).unwrap();
+    let with = Program::build(&model);
+    let without = Program::build_with(&model, Derivatives::Off);
+    assert!(with.has_derivatives() && !without.has_derivatives());
+    for kind in [Kind::Rhs, Kind::MassMatrix, Kind::Forcing, Kind::Outputs] {
+        // The simulation functions are the same either way.
+        assert_eq!(
+            with.function(kind).stmts,
+            without.function(kind).stmts,
+            "{kind:?}"
+        );
+    }
+    let files = sinew_codegen::builder::render(&without, true, true, true);
+    let text = |ext: &str| files.iter().find(|f| f.0 == ext).unwrap().1.clone();
+    assert!(!text("h").contains("driven_pendulum_jacobian(") && !text("h").contains("_residual("));
+    assert!(!text("h").contains("_NNZ"));
+    assert!(!text("rs").contains("Jacobians") && !text("json").contains("\"jacobian\""));
+    let files = sinew_codegen::builder::render(&with, true, true, true);
+    let text = |ext: &str| files.iter().find(|f| f.0 == ext).unwrap().1.clone();
+    for needle in [
+        "int driven_pendulum_jacobian(double t,",
+        "int driven_pendulum_residual_jacobian_xdot(double t,",
+        "#define DRIVEN_PENDULUM_RESIDUAL_JACOBIAN_X_NNZ ",
+        "static const int driven_pendulum_residual_jacobian_x_row_ptr[4] = {",
+    ] {
+        assert!(text("h").contains(needle), "the header lacks {needle}");
+    }
+    let manifest: serde_json::Value = serde_json::from_str(&text("json")).unwrap();
+    let f = manifest["functions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["name"] == "residual_jacobian_x")
+        .unwrap();
+    assert_eq!(f["pattern"]["storage"], "sparse");
+    assert_eq!(f["pattern"]["row_ptr"].as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn auto_leaves_out_derivatives_over_the_budget_and_says_so() {
+    use sinew_codegen::optimize::{DERIVATIVE_BUDGET, DerivativeStatus};
+    let big =
+        sinew_codegen::parse_model(&sinew_codegen::samples::n_link_chain(12), "chain.rs").unwrap();
+    let auto = Program::build(&big);
+    let DerivativeStatus::OverBudget { operations } = auto.derivatives else {
+        panic!("{:?}", auto.derivatives)
+    };
+    assert!(operations > DERIVATIVE_BUDGET && !auto.has_derivatives());
+    let on = Program::build_with(&big, Derivatives::On);
+    assert_eq!(on.derivatives, DerivativeStatus::Generated);
+    let total: usize = on
+        .functions
+        .iter()
+        .filter(|f| f.pattern.is_some() || f.kind == Kind::Residual)
+        .map(|f| f.op_counts().total())
+        .sum();
+    assert_eq!(total, operations);
+    // Leaving them out changes nothing else: prepare has no constants of theirs.
+    assert_eq!(auto.function(Kind::Rhs).stmts, on.function(Kind::Rhs).stmts);
+    let off = Program::build_with(&big, Derivatives::Off);
+    assert_eq!(auto.nc, off.nc);
+    let files = sinew_codegen::builder::render(&auto, false, true, true);
+    for (ext, text) in &files {
+        assert!(
+            *ext == "c" || text.contains("over the budget of 25000"),
+            "{ext}"
+        );
+    }
+    let small = sinew_codegen::samples::n_link_chain(4);
+    let small = sinew_codegen::parse_model(&small, "chain.rs").unwrap();
+    assert_eq!(
+        Program::build(&small).derivatives,
+        DerivativeStatus::Generated
+    );
 }

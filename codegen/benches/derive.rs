@@ -43,6 +43,41 @@ fn chain(c: &mut Criterion) {
     }
 }
 
+/// The whole optimizer, exact Jacobians and implicit form included, on the
+/// chains (prints DAG nodes and the derivative functions' operations).
+fn jacobians(c: &mut Criterion) {
+    use sinew_codegen::optimize::{Kind, Program};
+    for (family, make) in [
+        (
+            "n_link_chain",
+            sinew_codegen::samples::n_link_chain as fn(usize) -> String,
+        ),
+        ("spatial_chain", sinew_codegen::samples::spatial_chain),
+    ] {
+        let mut g = c.benchmark_group(format!("program/{family}"));
+        g.sample_size(10);
+        for n in [2usize, 4, 8, 12] {
+            let src = make(n);
+            let m = sinew_codegen::lang::parse_model(&src, "chain.rs").unwrap();
+            let p = Program::build(&m);
+            let ops = |k: Kind| p.function(k).op_counts().total();
+            eprintln!(
+                "{family} N={n}: {} model nodes, {} after the program; ops rhs {}, jacobian {}, residual_jacobian_x {}, residual_jacobian_xdot {}",
+                m.node_count(),
+                p.nodes,
+                ops(Kind::Rhs),
+                ops(Kind::Jacobian),
+                ops(Kind::ResidualJacobianX),
+                ops(Kind::ResidualJacobianXdot),
+            );
+            g.bench_with_input(BenchmarkId::from_parameter(n), &m, |b, m| {
+                b.iter(|| Program::build(m))
+            });
+        }
+        g.finish();
+    }
+}
+
 /// Everything `sinew emit` does for the seed: parse, derive, optimize, and
 /// render the Rust, the C header and source, and the manifest.
 fn emit(c: &mut Criterion) {
@@ -72,5 +107,5 @@ fn expand(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, seed, chain, emit, expand);
+criterion_group!(benches, seed, chain, jacobians, emit, expand);
 criterion_main!(benches);

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use crate::emit;
 use crate::error::Error;
-use crate::optimize::Program;
+use crate::optimize::{Derivatives, Program};
 use crate::trig::Trig;
 
 /// What to generate, and where.
@@ -28,6 +28,7 @@ pub struct Builder {
     out_dir: Option<PathBuf>,
     cargo_metadata: bool,
     trig: Trig,
+    derivatives: Derivatives,
 }
 
 impl Default for Builder {
@@ -40,6 +41,7 @@ impl Default for Builder {
             out_dir: None,
             cargo_metadata: true,
             trig: Trig::Kernel,
+            derivatives: Derivatives::Auto,
         }
     }
 }
@@ -64,6 +66,17 @@ impl Builder {
     /// platform's libm.
     pub fn trig(&mut self, trig: Trig) -> &mut Self {
         self.trig = trig;
+        self
+    }
+
+    /// Whether to generate the exact derivatives and the implicit form
+    /// (`jacobian`, `input_jacobian`, `residual`,
+    /// `residual_jacobian_x`/`_xdot`). The default, [`Derivatives::Auto`],
+    /// generates them unless they exceed
+    /// [`DERIVATIVE_BUDGET`](crate::optimize::DERIVATIVE_BUDGET) operations:
+    /// on long chains they are most of the code and its compile time.
+    pub fn derivatives(&mut self, which: Derivatives) -> &mut Self {
+        self.derivatives = which;
         self
     }
 
@@ -135,7 +148,7 @@ impl Builder {
                 println!("cargo:rerun-if-changed={}", path.display());
             }
             let model = crate::parse_model_file(path)?;
-            let mut program = Program::build(&model);
+            let mut program = Program::build_with(&model, self.derivatives);
             program.trig = self.trig;
             let mut files = Vec::new();
             for (ext, text) in render(&program, self.rust, self.c, self.manifest) {

@@ -52,7 +52,8 @@ extern "C" {
 /* Since ABI 2, <model>_energy returns a status code and writes T + V to *e.
    Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u.
    Since ABI 4, the exact jacobian, input_jacobian and the implicit form
-   (residual and its sparse Jacobians) are generated too. */
+   (residual and its sparse Jacobians) are generated too, unless left out.
+   This file's derivatives: generated. */
 #define SPHERE_MUSCLE_ABI_VERSION 4u
 
 #define SPHERE_MUSCLE_NQ 2

@@ -535,19 +535,19 @@ impl SphereMuscle {
         let t0 = -(p[0] * p[0]);
         let t1 = p[4] * p[4] + p[5] * p[5] + p[6] * p[6] + t0;
         let t2 = t0 + p[7] * p[7] + p[8] * p[8] + p[9] * p[9];
-        let v = p[0];
+        let v: f64 = p[0];
         if v <= 0.0 || v.is_nan() {
             return Err(::sinew::Error::InvalidParameters {
                 constraint: Self::CONSTRAINTS[0],
             });
         }
-        let v = t1;
+        let v: f64 = t1;
         if v <= 0.0 || v.is_nan() {
             return Err(::sinew::Error::InvalidParameters {
                 constraint: Self::CONSTRAINTS[1],
             });
         }
-        let v = t2;
+        let v: f64 = t2;
         if v <= 0.0 || v.is_nan() {
             return Err(::sinew::Error::InvalidParameters {
                 constraint: Self::CONSTRAINTS[2],

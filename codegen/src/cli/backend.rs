@@ -78,7 +78,7 @@ type AbiFn = unsafe extern "C" fn() -> u32;
 struct CFunctions {
     prepare: PrepareFn,
     rhs: RhsFn,
-    jacobian: RhsFn,
+    jacobian: Option<RhsFn>,
     energy: EnergyFn,
     outputs: OutputsFn,
     /// (np, nc, nx, ny, nu)
@@ -123,7 +123,11 @@ impl CFunctions {
             Ok(CFunctions {
                 prepare: get(&lib, &symbol("prepare"))?,
                 rhs: get(&lib, &symbol("rhs"))?,
-                jacobian: get(&lib, &symbol("jacobian"))?,
+                jacobian: if program.has_derivatives() {
+                    Some(get(&lib, &symbol("jacobian"))?)
+                } else {
+                    None
+                },
                 energy: get(&lib, &symbol("energy"))?,
                 outputs: get(&lib, &symbol("outputs"))?,
                 sizes: (program.np, program.nc, program.nx(), program.ny, program.nu),
@@ -250,7 +254,10 @@ impl Functions for CFunctions {
             ("J", j.len(), nx * nx),
         ]);
         // SAFETY: as above.
-        match unsafe { (self.jacobian)(0.0, x.as_ptr(), u.as_ptr(), c.as_ptr(), j.as_mut_ptr()) } {
+        let jacobian = self
+            .jacobian
+            .expect("simulate builds the derivatives when it uses them");
+        match unsafe { jacobian(0.0, x.as_ptr(), u.as_ptr(), c.as_ptr(), j.as_mut_ptr()) } {
             0 => Ok(()),
             code => Err(code),
         }

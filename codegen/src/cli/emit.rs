@@ -1,10 +1,16 @@
 //! `sinew emit`: write the generated files and print the operation counts.
 
 use sinew_codegen::builder::{render, write_if_changed};
-use sinew_codegen::optimize::Program;
+use sinew_codegen::optimize::{DerivativeStatus, Derivatives, Program};
 use sinew_codegen::trig::Trig;
 
-pub fn run(model: &sinew_codegen::Model, out: &str, lang: &str, trig: &str) -> i32 {
+pub fn run(
+    model: &sinew_codegen::Model,
+    out: &str,
+    lang: &str,
+    trig: &str,
+    derivatives: &str,
+) -> i32 {
     let (rust, c) = match lang {
         "rust" => (true, false),
         "c" => (false, true),
@@ -22,7 +28,16 @@ pub fn run(model: &sinew_codegen::Model, out: &str, lang: &str, trig: &str) -> i
             return 2;
         }
     };
-    let mut program = Program::build(model);
+    let derivatives = match derivatives {
+        "auto" => Derivatives::Auto,
+        "on" => Derivatives::On,
+        "off" => Derivatives::Off,
+        other => {
+            eprintln!("sinew: error: --derivatives must be auto, on or off, not `{other}`");
+            return 2;
+        }
+    };
+    let mut program = Program::build_with(model, derivatives);
     program.trig = trig;
     if let Err(e) = std::fs::create_dir_all(out) {
         eprintln!("{out}: error: {e}");
@@ -35,6 +50,9 @@ pub fn run(model: &sinew_codegen::Model, out: &str, lang: &str, trig: &str) -> i
             return 1;
         }
         println!("wrote {}", path.display());
+    }
+    if program.derivatives != DerivativeStatus::Generated {
+        println!("derivatives {}", program.derivatives.describe());
     }
     println!(
         "{:<12} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6} {:>6}",

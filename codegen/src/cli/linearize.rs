@@ -55,7 +55,8 @@ pub(super) struct Derivatives {
 
 impl Derivatives {
     pub(super) fn new(model: &Model) -> Derivatives {
-        let program = Program::build(model);
+        // Through the tape, so no size budget: always the derivatives.
+        let program = Program::build_with(model, sinew_codegen::optimize::Derivatives::On);
         Derivatives {
             tape: Tape::new(&program),
             regs: Registers::default(),

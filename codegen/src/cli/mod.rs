@@ -58,6 +58,10 @@ enum Command {
         /// sin and cos by sinew's inlined kernel, or by libm.
         #[arg(long, default_value = "kernel")]
         trig: String,
+        /// The exact Jacobians and the implicit form: auto (unless over the
+        /// operation budget), on or off.
+        #[arg(long, default_value = "auto")]
+        derivatives: String,
     },
     /// Simulate a model from its file and write DIR/trajectory.csv.
     Simulate {
@@ -102,7 +106,8 @@ pub fn run() -> i32 {
             out,
             lang,
             trig,
-        } => with_model(&model, |m| emit::run(m, &out, &lang, &trig)),
+            derivatives,
+        } => with_model(&model, |m| emit::run(m, &out, &lang, &trig, &derivatives)),
         Command::Simulate { model, args } => with_model(&model, |m| simulate::run(m, &args)),
         Command::Sweep { model, args } => with_model(&model, |m| sweep::run(m, &args)),
     }

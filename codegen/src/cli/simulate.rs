@@ -286,7 +286,16 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         .evaluate_with(&params, &x0[..n], &x0[n..2 * n], &x0[2 * n..], &u0)
         .map_err(|e| format!("at the initial state: {e}"))?;
 
-    let program = Program::build(model);
+    // The derivatives only when the run uses them.
+    let needs_jacobian = a.method == "bdf" && a.jacobian == "exact";
+    let program = Program::build_with(
+        model,
+        if needs_jacobian {
+            sinew_codegen::optimize::Derivatives::On
+        } else {
+            sinew_codegen::optimize::Derivatives::Off
+        },
+    );
     let mut fns = super::backend::load(&a.backend, &program)?;
     let mut c = vec![0.0; program.nc];
     fns.prepare(&params, &mut c)

@@ -214,7 +214,11 @@ fn header(p: &Program) -> String {
     w.line("/* Since ABI 2, <model>_energy returns a status code and writes T + V to *e.");
     w.line("   Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u.");
     w.line("   Since ABI 4, the exact jacobian, input_jacobian and the implicit form");
-    w.line("   (residual and its sparse Jacobians) are generated too. */");
+    w.line("   (residual and its sparse Jacobians) are generated too, unless left out.");
+    w.line(format!(
+        "   This file's derivatives: {}. */",
+        p.derivatives.describe()
+    ));
     w.line(format!("#define {up}_ABI_VERSION {ABI_VERSION}u"));
     w.blank();
     for (name, v) in [
@@ -530,10 +534,10 @@ fn unused_args(p: &Program, f: &Function) -> Vec<&'static str> {
             if p.nx() == 0 || !has(&state) {
                 out.push("x");
             }
-            if matches!(f.kind, Kind::Forcing | Kind::Outputs) || f.kind.is_timed() {
-                if !has(&|i| matches!(i, Input::U(_))) {
-                    out.push("u");
-                }
+            if (matches!(f.kind, Kind::Forcing | Kind::Outputs) || f.kind.is_timed())
+                && !has(&|i| matches!(i, Input::U(_)))
+            {
+                out.push("u");
             }
             if f.kind.reads_rate() && !has(&|i| matches!(i, Input::Rate(_))) {
                 out.push("xdot");

@@ -51,6 +51,7 @@ pub fn emit(p: &Program) -> String {
         "abi_symbol": format!("{}_abi_version", p.model_name),
         "trig": p.trig.name(),
         "formulation": p.formulation,
+        "derivatives": p.derivatives.describe(),
         "functions": functions,
     });
     let mut s = serde_json::to_string_pretty(&v).expect("JSON of plain values");

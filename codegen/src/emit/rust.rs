@@ -65,7 +65,11 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
     let patterns = pattern_consts(p);
     let timed = |kind: Kind| {
         let name = format_ident!("{}", kind.name());
-        let n_out = u(p.function(kind).n_out);
+        let n_out = u(p
+            .functions
+            .iter()
+            .find(|f| f.kind == kind)
+            .map_or(0, |f| f.n_out));
         let out = out_ident(kind);
         let (xdot_param, xdot_arg) = if kind.reads_rate() {
             (
@@ -97,6 +101,19 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
         Kind::ResidualJacobianXdot,
     ]
     .map(timed);
+    let jacobians_impl = if p.has_derivatives() {
+        quote! {
+            impl ::sinew::Jacobians for #ty {
+                const RESIDUAL_JACOBIAN_X_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_ROW_PTR;
+                const RESIDUAL_JACOBIAN_X_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_COLS;
+                const RESIDUAL_JACOBIAN_XDOT_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_ROW_PTR;
+                const RESIDUAL_JACOBIAN_XDOT_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_COLS;
+                #(#derivative_fns)*
+            }
+        }
+    } else {
+        quote!()
+    };
     quote! {
         #[doc = #doc]
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -129,13 +146,7 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
 
         impl ::sinew::StaticSystem<#nq, #nx, #nu, #np, #nc, #ny> for #ty {}
 
-        impl ::sinew::Jacobians for #ty {
-            const RESIDUAL_JACOBIAN_X_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_ROW_PTR;
-            const RESIDUAL_JACOBIAN_X_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_COLS;
-            const RESIDUAL_JACOBIAN_XDOT_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_ROW_PTR;
-            const RESIDUAL_JACOBIAN_XDOT_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_COLS;
-            #(#derivative_fns)*
-        }
+        #jacobians_impl
 
         impl ::sinew::System for #ty {
             const NAME: &'static str = #name;

@@ -61,7 +61,7 @@ fn check_parameters(
 const MAX_INLINE_DEPTH: u32 = 12;
 
 /// The parameter-only expressions hoisted into `prepare`, by index in `c`.
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub(super) struct Consts {
     ids: Vec<ExprId>,
     index: HashMap<ExprId, u32>,
@@ -87,7 +87,7 @@ pub(super) enum Mode {
     Prepare,
 }
 
-pub(super) fn build(model: &Model) -> Program {
+pub(super) fn build(model: &Model, derivatives: super::Derivatives) -> Program {
     let mut arena = model.arena.clone();
     let mut consts = Consts::default();
     let n = model.nq();
@@ -178,14 +178,31 @@ pub(super) fn build(model: &Model) -> Program {
         true,
     ));
 
-    functions.extend(super::jacobian::functions(
-        &mut arena,
-        &mut consts,
-        mass_matrix,
-        forcing,
-        &rates,
-        model.inputs.len(),
-    ));
+    let status = if derivatives == super::Derivatives::Off {
+        super::DerivativeStatus::NotRequested
+    } else {
+        // Built on copies, so leaving them out leaves no trace (no
+        // constants of theirs in prepare).
+        let mut darena = arena.clone();
+        let mut dconsts = consts.clone();
+        let fs = super::jacobian::functions(
+            &mut darena,
+            &mut dconsts,
+            mass_matrix,
+            forcing,
+            &rates,
+            model.inputs.len(),
+        );
+        let operations: usize = fs.iter().map(|f| f.op_counts().total()).sum();
+        if derivatives == super::Derivatives::Auto && operations > super::DERIVATIVE_BUDGET {
+            super::DerivativeStatus::OverBudget { operations }
+        } else {
+            functions.extend(fs);
+            arena = darena;
+            consts = dconsts;
+            super::DerivativeStatus::Generated
+        }
+    };
 
     let croots = consts.ids.clone();
     let mut prep = Lowerer::new(&mut arena, &mut consts, Mode::Prepare).store_all(
@@ -199,6 +216,8 @@ pub(super) fn build(model: &Model) -> Program {
     functions.push(check);
 
     Program {
+        derivatives: status,
+        nodes: arena.len(),
         constraints,
         trig: crate::trig::Trig::default(),
         formulation: model.formulation.name(),

@@ -240,6 +240,58 @@ pub struct Program {
     /// Which derivation M and f came from (`"recursive"` or `"lagrange"`),
     /// recorded in the manifest.
     pub formulation: &'static str,
+    /// DAG nodes after optimization: the model's, the factored sums' and
+    /// the derivatives' (a measure of what building the program cost).
+    pub nodes: usize,
+    /// Whether the derivative functions are in `functions`, and why not.
+    pub derivatives: DerivativeStatus,
+}
+
+/// Whether a program carries the derivative functions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Derivatives {
+    /// Generated unless they would take more than [`DERIVATIVE_BUDGET`]
+    /// operations (then left out, and the program says so).
+    #[default]
+    Auto,
+    /// Always generated, whatever their size.
+    On,
+    /// Never generated.
+    Off,
+}
+
+/// The most operations [`Derivatives::Auto`] generates in the derivative
+/// functions together. Past it the straight-line code grows into megabytes
+/// that take C compilers minutes: under gcc -O2 the planar 8-link chain's C
+/// (19,000 derivative operations) compiles in 5.5 s, the 12-link chain's
+/// (51,000) in 33 s, the 20-link chain's (150,000; 2.4 MB) in 337 s against
+/// 1.9 s without them.
+pub const DERIVATIVE_BUDGET: usize = 25_000;
+
+/// What became of the derivative functions of a program.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DerivativeStatus {
+    Generated,
+    /// [`Derivatives::Off`].
+    NotRequested,
+    /// [`Derivatives::Auto`] left them out: they would have taken
+    /// `operations`, more than [`DERIVATIVE_BUDGET`].
+    OverBudget {
+        operations: usize,
+    },
+}
+
+impl DerivativeStatus {
+    /// One line for the header, the manifest and `sinew emit`.
+    pub fn describe(self) -> String {
+        match self {
+            DerivativeStatus::Generated => "generated".to_string(),
+            DerivativeStatus::NotRequested => "left out on request".to_string(),
+            DerivativeStatus::OverBudget { operations } => format!(
+                "left out: {operations} operations, over the budget of {DERIVATIVE_BUDGET} (ask for them with --derivatives on or Builder::derivatives(Derivatives::On))"
+            ),
+        }
+    }
 }
 
 /// Relative pivot tolerance of the generated solve: M is declared singular
@@ -252,9 +304,24 @@ pub const CODE_NON_FINITE: i32 = 2;
 pub const CODE_INVALID_PARAMETERS: i32 = 3;
 
 impl Program {
-    /// Optimizes every function of `model`.
+    /// Optimizes every function of `model`, the exact derivatives and the
+    /// implicit form included unless they exceed [`DERIVATIVE_BUDGET`]
+    /// ([`Derivatives::Auto`]).
     pub fn build(model: &Model) -> Program {
-        lower::build(model)
+        lower::build(model, Derivatives::Auto)
+    }
+
+    /// [`Program::build`] with a choice of derivative functions (`jacobian`,
+    /// `input_jacobian`, `residual` and its Jacobians): on long chains they
+    /// are most of the generated code and of its compile time, and a
+    /// simulation by an explicit method never calls them.
+    pub fn build_with(model: &Model, derivatives: Derivatives) -> Program {
+        lower::build(model, derivatives)
+    }
+
+    /// Whether the program has the derivative functions.
+    pub fn has_derivatives(&self) -> bool {
+        self.functions.iter().any(|f| f.kind == Kind::Jacobian)
     }
 
     /// Whether any function computes sin or cos (so the emitters need the
@@ -283,6 +350,8 @@ impl Program {
         2 * self.nq + self.nz
     }
 
+    /// The function `kind` (the derivative kinds exist only when the program
+    /// was built with them, [`Program::has_derivatives`]).
     pub fn function(&self, kind: Kind) -> &Function {
         self.functions
             .iter()
