@@ -32,6 +32,30 @@ fn clang_available() -> bool {
     );
 }
 
+/// Declarations and calls of the derivative functions (when the program has
+/// them), for the harnesses: `x`, `xd`, `u`, `c` and `rc` are in scope.
+fn derivative_calls(p: &Program) -> (String, String) {
+    if !p.has_derivatives() {
+        return (String::new(), String::new());
+    }
+    let n = &p.model_name;
+    let up = n.to_ascii_uppercase();
+    (
+        format!(
+            "double jac[{up}_NX * {up}_NX], bjac[{up}_NX * {up}_NU + 1], res[{up}_NX], jx[{up}_RESIDUAL_JACOBIAN_X_NNZ], jxd[{up}_RESIDUAL_JACOBIAN_XDOT_NNZ];"
+        ),
+        format!(
+            "rc |= {n}_jacobian(0.0, x, u, c, jac);
+        rc |= {n}_input_jacobian(0.0, x, u, c, bjac);
+        rc |= {n}_residual(0.0, x, xd, u, c, res);
+        rc |= {n}_residual_jacobian_x(0.0, x, xd, u, c, jx);
+        rc |= {n}_residual_jacobian_xdot(0.0, x, xd, u, c, jxd);
+        rc |= {n}_residual_jacobian_x_row_ptr[{up}_NX] != {up}_RESIDUAL_JACOBIAN_X_NNZ;
+        rc |= {n}_residual_jacobian_xdot_cols[{up}_RESIDUAL_JACOBIAN_XDOT_NNZ - 1] >= {up}_NX;"
+        ),
+    )
+}
+
 /// A harness that evaluates every function at the initial state and prints.
 fn harness(p: &Program) -> String {
     let n = &p.model_name;
@@ -45,6 +69,7 @@ fn harness(p: &Program) -> String {
         .chain(p.states.iter().map(|z| format!("{:?}", z.1)))
         .collect();
     let u: String = p.inputs.iter().map(|(_, d)| format!("{d:?}, ")).collect();
+    let (decls, calls) = derivative_calls(p);
     format!(
         r#"#include <stdio.h>
 #include "{n}.h"
@@ -53,11 +78,13 @@ int main(void) {{
     const double u[{up}_NU + 1] = {{{u}0.0}};
     const double x[{up}_NX] = {{{x}}};
     double c[{up}_NC + 1], m[{up}_NQ * {up}_NQ], f[{up}_NQ], xd[{up}_NX], y[{up}_NY + 1], e;
+    {decls}
     int i, rc = 0;
     {n}_prepare(p, c);
     rc |= {n}_mass_matrix(x, c, m);
     rc |= {n}_forcing(x, u, c, f);
     rc |= {n}_rhs(0.0, x, u, c, xd);
+    {calls}
     rc |= {n}_outputs(x, u, c, y);
     rc |= {n}_energy(x, c, &e);
     for (i = 0; i < {up}_NX; ++i) printf("%.17g\n", xd[i]);
@@ -472,6 +499,15 @@ fn trap_harness(p: &Program, samples: usize) -> String {
         .map(|(_, d)| format!("{d:?}, "))
         .collect();
     let inputs: String = p.inputs.iter().map(|(_, d)| format!("{d:?}, ")).collect();
+    // The exact Jacobian too: the derivatives of guarded branches must be
+    // as total as the branches.
+    let jacobian = if p.has_derivatives() {
+        format!(
+            "double jac[{up}_NX * {up}_NX];\n        if ({n}_jacobian(0.0, x, u, c, jac) != 0) --ok;"
+        )
+    } else {
+        String::new()
+    };
     format!(
         r#"#define _GNU_SOURCE
 #include <fenv.h>
@@ -494,6 +530,7 @@ int main(void) {{
         }}
         for (i = 2 * {up}_NQ; i < {up}_NX; ++i) x[i] = fmod(k * 0.7548776662466927, 1.0);
         if ({n}_rhs(0.0, x, u, c, xd) == 0 && {n}_outputs(x, u, c, y) == 0) ++ok;
+        {jacobian}
     }}
     printf("%ld\n", ok);
     return 0;
@@ -621,6 +658,7 @@ fn hostile_harness(p: &Program) -> String {
         .iter()
         .map(|(_, d)| format!("{d:?}, "))
         .collect();
+    let (decls, calls) = derivative_calls(p);
     format!(
         r#"#include <math.h>
 #include <stdio.h>
@@ -628,6 +666,7 @@ fn hostile_harness(p: &Program) -> String {
 int main(void) {{
     double p[{up}_NP + 1] = {{{defaults}0.0}};
     double u[{up}_NU + 1], x[{up}_NX + 1], c[{up}_NC + 1], m[{up}_NQ * {up}_NQ + 1], f[{up}_NQ + 1], xd[{up}_NX + 1], y[{up}_NY + 1], e;
+    {decls}
     const double specials[6] = {{NAN, INFINITY, -INFINITY, 1e300, -1e-300, 0.0}};
     int k, i, rc = 0, violated = 0;
     for (k = 0; k < 400; ++k) {{
@@ -639,6 +678,7 @@ int main(void) {{
         rc |= {n}_mass_matrix(x, c, m);
         rc |= {n}_forcing(x, u, c, f);
         rc |= {n}_rhs(0.0, x, u, c, xd);
+        {calls}
         rc |= {n}_energy(x, c, &e);
         rc |= {n}_outputs(x, u, c, y);
     }}
