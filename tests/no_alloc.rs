@@ -1,5 +1,6 @@
 //! The generated hot functions do not allocate: a counting global
-//! allocator around rhs, mass_matrix, forcing, energy and outputs of every
+//! allocator around rhs, mass_matrix, forcing, energy, outputs and the
+//! derivative functions of every
 //! example model (fixed-size arrays in, fixed-size arrays out).
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -40,6 +41,12 @@ macro_rules! no_allocation {
             acc += <$ty>::outputs(&x, &[], &c)
                 .map(|y| y.iter().sum::<f64>())
                 .unwrap();
+            let xd = <$ty>::rhs(0.0, &x, &[], &c).unwrap();
+            acc += <$ty>::jacobian(0.0, &x, &[], &c).unwrap()[0];
+            acc += <$ty>::input_jacobian(0.0, &x, &[], &c).unwrap().len() as f64;
+            acc += <$ty>::residual(0.0, &x, &xd, &[], &c).unwrap()[0];
+            acc += <$ty>::residual_jacobian_x(0.0, &x, &xd, &[], &c).unwrap()[0];
+            acc += <$ty>::residual_jacobian_xdot(0.0, &x, &xd, &[], &c).unwrap()[0];
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         assert!(acc.is_finite());
