@@ -845,3 +845,66 @@ fn example_models_agree_at_o0_and_under_fast_math_with_gcc_and_clang() {
         let _ = std::fs::remove_dir_all(dir);
     }
 }
+
+#[test]
+fn the_error_codes_survive_finite_math_only_and_fast_math() {
+    // Under -ffinite-math-only (implied by -ffast-math and -Ofast) the
+    // compiler folds isfinite() to true; the generated checks test the bits.
+    let dir = std::env::temp_dir().join(format!("sinew-c-finite-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string(support::model_path("sphere_muscle")).unwrap();
+    let program = write_model("sphere_muscle", &src, &dir);
+    let main = r#"#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "sphere_muscle.h"
+static double from_bits(unsigned long long b) { double d; memcpy(&d, &b, sizeof d); return d; }
+int main(void) {
+    double p[SPHERE_MUSCLE_NP] = {0}, c[SPHERE_MUSCLE_NC], xd[SPHERE_MUSCLE_NX], jac[SPHERE_MUSCLE_NX * SPHERE_MUSCLE_NX], e;
+    double x[SPHERE_MUSCLE_NX] = {1.2, 0.1, 0.5, 0.2};
+    int violated = -1;
+    const double defaults[SPHERE_MUSCLE_NP] = {DEFAULTS};
+    memcpy(p, defaults, sizeof p);
+    sphere_muscle_prepare(p, c);
+    printf("%d\n", sphere_muscle_rhs(0.0, x, NULL, c, xd));
+    x[0] = 0.0; /* a pole: M is singular */
+    printf("%d\n", sphere_muscle_rhs(0.0, x, NULL, c, xd));
+    printf("%d\n", sphere_muscle_jacobian(0.0, x, NULL, c, jac));
+    x[0] = 1.2; x[3] = 1e200; /* the speeds' squares overflow */
+    printf("%d\n", sphere_muscle_rhs(0.0, x, NULL, c, xd));
+    printf("%d\n", sphere_muscle_energy(x, c, &e));
+    x[3] = 0.2; x[1] = from_bits(0x7ff8000000000000ULL); /* NaN */
+    printf("%d\n", sphere_muscle_rhs(0.0, x, NULL, c, xd));
+    p[0] = -1.0; /* R > 0 broken */
+    printf("%d\n", sphere_muscle_check_parameters(p, &violated));
+    printf("%d\n", violated);
+    return 0;
+}
+"#;
+    let defaults: Vec<String> = program
+        .parameters
+        .iter()
+        .map(|(_, d)| format!("{d:?}"))
+        .collect();
+    std::fs::write(
+        dir.join("main.c"),
+        main.replace("DEFAULTS", &defaults.join(", ")),
+    )
+    .unwrap();
+    assert_eq!(program.parameters[0].0, "R");
+    let want: Vec<f64> = vec![0.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 0.0];
+    let mut builds = vec![
+        ("gcc", vec!["-std=c99", "-ffinite-math-only"]),
+        ("gcc", vec!["-std=c99", "-O3", "-ffast-math"]),
+        ("gcc", vec!["-std=gnu99", "-Ofast"]),
+    ];
+    if clang_available() {
+        builds.push(("clang", vec!["-std=c99", "-ffinite-math-only"]));
+        builds.push(("clang", vec!["-std=c99", "-Ofast", "-Wno-deprecated"]));
+    }
+    for (k, (cc, flags)) in builds.iter().enumerate() {
+        let got = build_and_run(cc, flags, &dir, "sphere_muscle", &format!("fm{k}"));
+        assert_eq!(got, want, "{cc} {flags:?}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

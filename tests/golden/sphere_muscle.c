@@ -116,6 +116,14 @@ static inline double sphere_muscle_sin(double x) {
     return s;
 }
 
+/* Finite by the bits: under -ffinite-math-only (-ffast-math, -Ofast)
+   compilers fold isfinite() to true, and the error codes would go. */
+static inline int sphere_muscle_finite(double v) {
+    uint64_t b;
+    memcpy(&b, &v, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
+
 uint32_t sphere_muscle_abi_version(void) {
     return SPHERE_MUSCLE_ABI_VERSION;
 }
@@ -156,7 +164,7 @@ int sphere_muscle_mass_matrix(const double *SPHERE_MUSCLE_RESTRICT q, const doub
     M[2] = 0.0;
     M[3] = c[0] * (t0 * t0);
     for (int i = 0; i < 4; ++i) {
-        if (!isfinite(M[i])) {
+        if (!sphere_muscle_finite(M[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }
@@ -186,7 +194,7 @@ int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT x, const double *
     f[0] = c[1] * (c[9] * t0 * t1 * (x[3] * x[3]) + c[10] * t19 * (t17 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14) + t18 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
     f[1] = c[1] * t0 * (c[11] * t1 * x[2] * x[3] + c[10] * t19 * (t17 * (t3 * t13 - t2 * t12) + t18 * (t3 * t8 - t2 * t7)));
     for (int i = 0; i < 2; ++i) {
-        if (!isfinite(f[i])) {
+        if (!sphere_muscle_finite(f[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }
@@ -231,7 +239,7 @@ int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const do
     xdot[2] = t25;
     xdot[3] = t24;
     for (int i = 0; i < 4; ++i) {
-        if (!isfinite(xdot[i])) {
+        if (!sphere_muscle_finite(xdot[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }
@@ -253,7 +261,7 @@ int sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *S
     const double t13 = c[8] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
     e[0] = 0.5 * (c[13] * (t13 * t13) + c[14] * (c[15] * (x[2] * x[2]) + c[15] * (t0 * t0) * (x[3] * x[3])));
     for (int i = 0; i < 1; ++i) {
-        if (!isfinite(e[i])) {
+        if (!sphere_muscle_finite(e[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }
@@ -275,7 +283,7 @@ int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *
     const double t12 = c[7] + t6;
     y[0] = c[16] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
     for (int i = 0; i < 1; ++i) {
-        if (!isfinite(y[i])) {
+        if (!sphere_muscle_finite(y[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }
@@ -368,7 +376,7 @@ int sphere_muscle_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, con
     J[14] = t59;
     J[15] = t60;
     for (int i = 0; i < 16; ++i) {
-        if (!isfinite(J[i])) {
+        if (!sphere_muscle_finite(J[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }
@@ -413,7 +421,7 @@ int sphere_muscle_residual(double t, const double *SPHERE_MUSCLE_RESTRICT x, con
     r[2] = c[0] * xdot[2] - t21;
     r[3] = t17 * xdot[3] - t22;
     for (int i = 0; i < 4; ++i) {
-        if (!isfinite(r[i])) {
+        if (!sphere_muscle_finite(r[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }
@@ -479,7 +487,7 @@ int sphere_muscle_residual_jacobian_x(double t, const double *SPHERE_MUSCLE_REST
     dr_dx[7] = -t43;
     dr_dx[8] = -t44;
     for (int i = 0; i < 9; ++i) {
-        if (!isfinite(dr_dx[i])) {
+        if (!sphere_muscle_finite(dr_dx[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }
@@ -497,7 +505,7 @@ int sphere_muscle_residual_jacobian_xdot(double t, const double *SPHERE_MUSCLE_R
     dr_dxdot[2] = c[0];
     dr_dxdot[3] = t1;
     for (int i = 0; i < 4; ++i) {
-        if (!isfinite(dr_dxdot[i])) {
+        if (!sphere_muscle_finite(dr_dxdot[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
         }
     }

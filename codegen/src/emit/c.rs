@@ -291,10 +291,25 @@ fn source(p: &Program) -> String {
         w.line("#include <float.h>");
     }
     w.line("#include <math.h>");
-    if kernel(p) {
+    if kernel(p) || checks_finite(p) {
         w.line("#include <string.h>");
+    }
+    if kernel(p) {
         w.blank();
         sincos_kernel(&mut w, p);
+    }
+    if checks_finite(p) {
+        w.blank();
+        w.line("/* Finite by the bits: under -ffinite-math-only (-ffast-math, -Ofast)");
+        w.line("   compilers fold isfinite() to true, and the error codes would go. */");
+        w.open(format!(
+            "static inline int {}_finite(double v)",
+            p.model_name
+        ));
+        w.line("uint64_t b;");
+        w.line("memcpy(&b, &v, sizeof b);");
+        w.line("return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);");
+        w.close("");
     }
     w.blank();
     w.open(format!("uint32_t {}_abi_version(void)", p.model_name));
@@ -305,6 +320,16 @@ fn source(p: &Program) -> String {
         function(&mut w, p, f);
     }
     w.finish()
+}
+
+/// Whether some function checks its results' finiteness.
+fn checks_finite(p: &Program) -> bool {
+    p.functions.iter().any(|f| {
+        f.n_out > 0
+            && f.stmts
+                .iter()
+                .any(|s| matches!(s, Stmt::RequireFiniteOutputs { .. }))
+    })
 }
 
 /// Whether the source carries the trigonometric kernel.
@@ -634,7 +659,7 @@ fn function(w: &mut SourceWriter, p: &Program, f: &Function) {
             Stmt::RequireFiniteOutputs { code } => {
                 if f.n_out > 0 {
                     w.open(format!("for (int i = 0; i < {}; ++i)", f.n_out));
-                    w.open(format!("if (!isfinite({out}[i]))"));
+                    w.open(format!("if (!{}_finite({out}[i]))", p.model_name));
                     w.line(format!("return {};", code_name(&up, *code)));
                     w.close("");
                     w.close("");
