@@ -846,6 +846,71 @@ fn example_models_agree_at_o0_and_under_fast_math_with_gcc_and_clang() {
     }
 }
 
+/// Whether gcc can build 32-bit x86 programs (gcc-multilib); a missing
+/// multilib fails the test unless SINEW_NO_M32=1 says to skip it visibly.
+fn m32_available() -> bool {
+    let dir = std::env::temp_dir().join(format!("sinew-m32-probe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("probe.c"),
+        "#include <math.h>\nint main(void) { return (int)sqrt(0.0); }\n",
+    )
+    .unwrap();
+    let ok = Command::new("gcc")
+        .args(["-m32", "-o"])
+        .arg(dir.join("probe"))
+        .arg(dir.join("probe.c"))
+        .arg("-lm")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    let _ = std::fs::remove_dir_all(dir);
+    if ok {
+        return true;
+    }
+    if std::env::var_os("SINEW_NO_M32").is_some_and(|v| v == "1") {
+        eprintln!(
+            "warning: gcc cannot build -m32 (gcc-multilib); its builds are skipped (SINEW_NO_M32=1)"
+        );
+        return false;
+    }
+    panic!(
+        "gcc cannot build -m32: install Debian's `gcc-multilib`, or set SINEW_NO_M32=1 to skip visibly"
+    );
+}
+
+#[test]
+fn example_models_agree_on_32_bit_x87_and_sse() {
+    // -m32 evaluates in x87's 80-bit registers (FLT_EVAL_METHOD = 2): the
+    // kernel's rounding trick cannot work there, so the C takes libm's sin
+    // and cos; results stay within 1e-12 of the 64-bit build (1e-9 with
+    // -ffast-math).
+    if !m32_available() {
+        return;
+    }
+    for (name, src) in example_sources() {
+        let dir = std::env::temp_dir().join(format!("sinew-c-m32-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let program = write_model(&name, &src, &dir);
+        let model = &program.model_name;
+        let want = build_and_run("gcc", &["-std=c99"], &dir, model, "ref");
+        for (flags, tol) in [
+            (vec!["-std=c99", "-m32"], 1e-12),
+            (vec!["-std=c99", "-m32", "-msse2", "-mfpmath=sse"], 1e-12),
+            (vec!["-std=c99", "-m32", "-O3", "-ffast-math"], 1e-9),
+        ] {
+            let got = build_and_run("gcc", &flags, &dir, model, "m32");
+            assert_eq!(got.len(), want.len());
+            for (a, b) in got.iter().zip(&want) {
+                assert!(
+                    (a - b).abs() <= tol * b.abs().max(1.0),
+                    "{name} with {flags:?}: {a} vs {b}"
+                );
+            }
+        }
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
 #[test]
 fn the_error_codes_survive_finite_math_only_and_fast_math() {
     // Under -ffinite-math-only (implied by -ffast-math and -Ofast) the

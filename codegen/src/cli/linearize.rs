@@ -38,7 +38,7 @@ pub struct Args {
     /// Jacobian).
     #[arg(long)]
     pub equilibrium: bool,
-    /// Where to write the JSON (default ./sinew-out/<model>/linearization.json).
+    /// Where to write the JSON (default ./sinew-out/MODEL/linearization.json).
     #[arg(long)]
     pub out: Option<String>,
 }

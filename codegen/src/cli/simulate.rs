@@ -43,7 +43,7 @@ pub struct Args {
     /// The most integrator steps (accepted and rejected) before giving up.
     #[arg(long, default_value_t = 1_000_000)]
     pub max_steps: usize,
-    /// Output directory (default ./sinew-out/<model>/).
+    /// Output directory (default ./sinew-out/MODEL/).
     #[arg(long)]
     pub out: Option<String>,
     /// tape (the compiled tape, no compiler needed) or c (the generated

@@ -34,7 +34,7 @@ pub struct Args {
     /// Speeds, for outputs that use them (default: the initial speeds).
     #[arg(long)]
     pub speeds: Option<String>,
-    /// Output directory (default ./sinew-out/<model>/).
+    /// Output directory (default ./sinew-out/MODEL/).
     #[arg(long)]
     pub out: Option<String>,
 }
