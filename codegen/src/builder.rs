@@ -198,14 +198,50 @@ pub fn render(p: &Program, rust: bool, c: bool, manifest: bool) -> Vec<(&'static
 }
 
 /// Writes only when the contents differ, so builds that depend on the file
-/// are not redone for nothing.
+/// are not redone for nothing; and atomically (a temporary file beside it,
+/// renamed into place), so an interrupted build never leaves a truncated
+/// file that the next build would take as up to date.
 pub fn write_if_changed(path: &Path, text: &str) -> Result<bool, Error> {
     if std::fs::read_to_string(path).is_ok_and(|old| old == text) {
         return Ok(false);
     }
-    std::fs::write(path, text).map_err(|source| Error::Io {
+    let io = |source| Error::Io {
         path: path.display().to_string(),
         source,
+    };
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(format!(".sinew-tmp{}", std::process::id()));
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
     })?;
     Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_if_changed_replaces_whole_files_and_leaves_no_temporary() {
+        let dir = std::env::temp_dir().join(format!("sinew-wic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("m.rs");
+        assert!(write_if_changed(&file, "one").unwrap());
+        assert!(!write_if_changed(&file, "one").unwrap());
+        assert!(write_if_changed(&file, "two, longer").unwrap());
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "two, longer");
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["m.rs"]);
+        // An unwritable place is an error naming the file, not a panic.
+        let bad = dir.join("no/such/dir/m.rs");
+        let e = write_if_changed(&bad, "x").unwrap_err().to_string();
+        assert!(e.contains("no/such/dir/m.rs"), "{e}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }

@@ -2,7 +2,6 @@
 //! equations of motion, all as expressions in one arena.
 
 use crate::expr::{Arena, Evaluator, ExprId, Inputs};
-use crate::lang::CondKind;
 
 #[derive(Clone, Debug)]
 pub struct Coordinate {
@@ -21,6 +20,16 @@ pub struct Parameter {
 pub struct Output {
     pub name: String,
     pub expr: ExprId,
+}
+
+/// A condition `expr > 0`, `expr ≥ 0` or `expr = 0`, for constraints. It
+/// lives with the model, below the language that writes it and the
+/// optimizer that checks it, so neither reaches into the other.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CondKind {
+    Positive,
+    NonNegative,
+    Zero,
 }
 
 /// A condition the model's inputs must satisfy: declared with `constraint`,

@@ -5,13 +5,7 @@ use crate::mechanics::pathway::{Obstacle, Path};
 use crate::mechanics::{FrameId, Mat3, PointId, Vector, wrapping::Geometry};
 use proc_macro2::Span;
 
-/// A condition `expr > 0`, `expr ≥ 0` or `expr = 0`, for constraints.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CondKind {
-    Positive,
-    NonNegative,
-    Zero,
-}
+pub use crate::model::CondKind;
 
 #[derive(Clone, Debug)]
 pub enum Value {

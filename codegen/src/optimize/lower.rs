@@ -35,9 +35,9 @@ fn check_parameters(
         let value = values.next().expect("one value per constraint");
         let scale = c.scale.map(|_| values.next().expect("its scale"));
         let test = match c.kind {
-            crate::lang::CondKind::Positive => Test::Positive,
-            crate::lang::CondKind::NonNegative => Test::NonNegative,
-            crate::lang::CondKind::Zero => Test::Zero,
+            crate::model::CondKind::Positive => Test::Positive,
+            crate::model::CondKind::NonNegative => Test::NonNegative,
+            crate::model::CondKind::Zero => Test::Zero,
         };
         lw.stmts.push(Stmt::RequireCondition {
             value,
