@@ -784,3 +784,123 @@ fn linearize_reports_bad_input_in_one_line() {
         assert!(err.contains(needle), "{all:?}: {err}");
     }
 }
+
+/// Runs `sinew` with raw bytes on stdin.
+fn sinew_bytes(args: &[&str], stdin: &[u8]) -> (i32, String, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args(args)
+        .current_dir(support::root())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sinew runs");
+    let mut input = child.stdin.take().unwrap();
+    let bytes = stdin.to_vec();
+    // A writer thread: a long input must not deadlock against the output.
+    let writer = std::thread::spawn(move || {
+        let _ = input.write_all(&bytes);
+    });
+    let out = child.wait_with_output().unwrap();
+    writer.join().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+mod eval_fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Lines as a user (or a broken pipe) might send them.
+    fn line() -> impl Strategy<Value = Vec<u8>> {
+        let number = prop_oneof![
+            Just("0.3".to_string()),
+            Just("-1.5".to_string()),
+            Just("1e400".to_string()),
+            Just("NaN".to_string()),
+            Just("Infinity".to_string()),
+            Just("-0".to_string()),
+            Just("\"x\"".to_string()),
+            Just("null".to_string()),
+            (-1e3f64..1e3).prop_map(|v| format!("{v}")),
+        ];
+        let array =
+            prop::collection::vec(number.clone(), 0..4).prop_map(|v| format!("[{}]", v.join(",")));
+        let key = prop_oneof![
+            Just("q"),
+            Just("qd"),
+            Just("z"),
+            Just("u"),
+            Just("params"),
+            Just("bogus")
+        ];
+        let params = prop::collection::vec(
+            (
+                prop_oneof![Just("R"), Just("k"), Just("nope"), Just("")],
+                number.clone(),
+            ),
+            0..3,
+        )
+        .prop_map(|v| {
+            let kv: Vec<String> = v.iter().map(|(k, n)| format!("\"{k}\":{n}")).collect();
+            format!("{{{}}}", kv.join(","))
+        });
+        let object = prop::collection::vec((key, prop_oneof![array, params]), 0..5).prop_map(|v| {
+            let kv: Vec<String> = v.iter().map(|(k, x)| format!("\"{k}\":{x}")).collect();
+            format!("{{{}}}", kv.join(","))
+        });
+        prop_oneof![
+            4 => Just("{\"q\":[1.2,0.1],\"qd\":[0.5,0.2]}".to_string()).prop_map(String::into_bytes),
+            6 => object.prop_map(String::into_bytes),
+            1 => Just(b"\xff\xfe not utf-8".to_vec()),
+            1 => Just(b"{\"q\":[1.2,".to_vec()),
+            1 => Just(b"   \r".to_vec()),
+            1 => Just(b"[1,2]".to_vec()),
+            1 => Just(format!("{{\"q\":[{}]}}", "1,".repeat(20000) + "1").into_bytes()),
+            1 => prop::collection::vec(any::<u8>(), 0..40)
+                .prop_map(|v| v.into_iter().filter(|b| *b != b'\n').collect()),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        #[test]
+        fn eval_answers_every_line_in_order_and_never_panics(
+            lines in prop::collection::vec(line(), 1..30),
+            jacobian in any::<bool>(),
+        ) {
+            let mut input = Vec::new();
+            for l in &lines {
+                input.extend_from_slice(l);
+                input.push(b'\n');
+            }
+            let model = support::model_path("sphere_muscle");
+            let mut args = vec!["eval", model.to_str().unwrap()];
+            if jacobian {
+                args.insert(1, "--jacobian");
+            }
+            let (code, out, err) = sinew_bytes(&args, &input);
+            prop_assert!(!err.contains("panicked"), "{}", err);
+            let answered: Vec<&Vec<u8>> = lines
+                .iter()
+                .filter(|l| std::str::from_utf8(l).map_or(true, |s| !s.trim().is_empty()))
+                .collect();
+            let replies: Vec<&str> = out.lines().collect();
+            prop_assert_eq!(replies.len(), answered.len());
+            let mut failed = false;
+            for r in &replies {
+                let v: serde_json::Value = serde_json::from_str(r).expect("each answer is JSON");
+                if v.get("error").is_some() {
+                    failed = true;
+                } else {
+                    prop_assert!(v["qdd"].is_array());
+                    prop_assert_eq!(v.get("dxdot_dx").is_some(), jacobian);
+                }
+            }
+            prop_assert_eq!(code, i32::from(failed));
+        }
+    }
+}
