@@ -65,7 +65,12 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> syn::Result<TokenStream> 
             let source = std::fs::read_to_string(&path).map_err(|e| {
                 syn::Error::new(
                     lit.span(),
-                    format!("cannot read model file `{}`: {e}", path.display()),
+                    // The path as written, from the crate's directory: an
+                    // absolute path would name the build's target directory.
+                    format!(
+                        "cannot read model file `{}` (relative to the crate's directory, CARGO_MANIFEST_DIR): {e}",
+                        lit.value()
+                    ),
                 )
             })?;
             let model = crate::lang::parse_model(&source, &lit.value())

@@ -127,7 +127,8 @@ CLI_LINE = re.compile(
 
 def bench_sinew_cli(runs, backend="tape"):
     run(["cargo", "build", "--release", "--bin", "sinew"])
-    exe = os.path.join(ROOT, "target", "release", "sinew")
+    target = os.environ.get("CARGO_TARGET_DIR") or os.path.join(ROOT, "target")
+    exe = os.path.join(target, "release", "sinew")
     outdir = os.path.join(BUILD, "cli-" + backend)
     os.makedirs(outdir, exist_ok=True)
     cmd = [exe, "simulate", MODEL, "--rtol", "%g" % TOL, "--atol", "%g" % TOL,

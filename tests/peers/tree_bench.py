@@ -102,7 +102,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 BUILD = os.path.join(ROOT, "target", "tree-bench")
 RESULTS = os.path.join(HERE, "tree_bench_results.txt")
-DEFAULT_SINEW = os.path.join(ROOT, "target", "release", "sinew")
+DEFAULT_SINEW = os.path.join(
+    os.environ.get("CARGO_TARGET_DIR") or os.path.join(ROOT, "target"), "release", "sinew")
 
 CC = "gcc"
 FLAGSETS = [("O3", ["-O3"]), ("native", ["-O3", "-march=native"])]
