@@ -1,6 +1,6 @@
 //! The C backend: `<model>.h` and `<model>.c`, C99 and valid C++.
 
-use super::{ABI_VERSION, SINEW_VERSION, SourceWriter, float_literal};
+use super::{ABI_VERSION, SINEW_VERSION, SourceWriter, StatementBackend, float_literal, walk};
 use crate::expr::Func;
 use crate::optimize::{
     CODE_INVALID_PARAMETERS, CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind,
@@ -587,91 +587,123 @@ fn function(w: &mut SourceWriter, p: &Program, f: &Function) {
     for a in unused_args(p, f) {
         w.line(format!("(void){a};"));
     }
-    let out = out_name(f.kind);
-    let pr = |e: &Expr| expr(p, f.kind, e, 0);
-    for item in super::printed(p, &f.stmts) {
-        let s = match item {
-            super::Printed::SinCosPair([(s0, c0, a0), (s1, c1, a1)]) => {
-                w.line(format!("double t{s0}, t{c0}, t{s1}, t{c1};"));
-                w.line(format!(
-                    "{}_sincos2({}, {}, &t{s0}, &t{c0}, &t{s1}, &t{c1});",
-                    p.model_name,
-                    pr(a0),
-                    pr(a1)
-                ));
-                continue;
-            }
-            super::Printed::One(s) => s,
-        };
-        match s {
-            Stmt::Let { var, value } => w.line(format!("const double t{var} = {};", pr(value))),
-            Stmt::SinCos { sin, cos, arg } => {
-                let a = pr(arg);
-                if p.trig == Trig::Kernel {
-                    w.line(format!("double t{sin}, t{cos};"));
-                    w.line(format!("{}_sincos({a}, &t{sin}, &t{cos});", p.model_name));
-                } else {
-                    w.line(format!("const double t{sin} = sin({a});"));
-                    w.line(format!("const double t{cos} = cos({a});"));
-                }
-            }
-            Stmt::Store { slot, value } => {
-                w.line(format!("{out}[{slot}] = {};", pr(value)));
-            }
-            Stmt::RequirePivot { value, scale, code } => {
-                match scale {
-                    Some(sc) => w.line(format!(
-                        "if (!({} > {} * fabs({}))) {{",
-                        wrap(p, f.kind, value, 2),
-                        float_literal(PIVOT_TOLERANCE),
-                        pr(sc)
-                    )),
-                    None => w.line(format!("if (!({} > 0.0)) {{", wrap(p, f.kind, value, 2))),
-                }
-                w.indent();
-                w.line(format!("return {};", code_name(&up, *code)));
-                w.dedent();
-                w.line("}");
-            }
-            Stmt::RequireCondition {
-                value,
-                test,
-                scale,
-                index,
-            } => {
-                let holds = match test {
-                    Test::Positive => format!("{} > 0.0", wrap(p, f.kind, value, 2)),
-                    Test::NonNegative => format!("{} >= 0.0", wrap(p, f.kind, value, 2)),
-                    Test::Zero => format!(
-                        "fabs({}) <= {} * fmax(1.0, fabs({}))",
-                        pr(value),
-                        float_literal(ZERO_TOLERANCE),
-                        scale.as_ref().map_or("1.0".to_string(), pr)
-                    ),
-                };
-                w.open(format!("if (!({holds}))"));
-                w.open("if (violated)");
-                w.line(format!("*violated = {index};"));
-                w.close("");
-                w.line(format!("return {up}_INVALID_PARAMETERS;"));
-                w.close("");
-            }
-            Stmt::RequireFiniteOutputs { code } => {
-                if f.n_out > 0 {
-                    w.open(format!("for (int i = 0; i < {}; ++i)", f.n_out));
-                    w.open(format!("if (!{}_finite({out}[i]))", p.model_name));
-                    w.line(format!("return {};", code_name(&up, *code)));
-                    w.close("");
-                    w.close("");
-                }
-            }
-        }
-    }
+    let mut body = CBody {
+        w,
+        p,
+        kind: f.kind,
+        out: out_name(f.kind),
+        up: up.clone(),
+    };
+    walk(p, f, &mut body);
     match f.kind {
         Kind::Prepare => {}
         _ => w.line(format!("return {up}_OK;")),
     }
     w.close("");
+}
+
+/// The C spelling of each statement, as lines.
+struct CBody<'a> {
+    w: &'a mut SourceWriter,
+    p: &'a Program,
+    kind: Kind,
+    out: &'static str,
+    up: String,
+}
+
+impl CBody<'_> {
+    fn pr(&self, e: &Expr) -> String {
+        expr(self.p, self.kind, e, 0)
+    }
+}
+
+impl StatementBackend for CBody<'_> {
+    fn bind(&mut self, var: u32, value: &Expr) {
+        let v = self.pr(value);
+        self.w.line(format!("const double t{var} = {v};"));
+    }
+
+    fn sin_cos(&mut self, sin: u32, cos: u32, arg: &Expr) {
+        let a = self.pr(arg);
+        if self.p.trig == Trig::Kernel {
+            self.w.line(format!("double t{sin}, t{cos};"));
+            self.w.line(format!(
+                "{}_sincos({a}, &t{sin}, &t{cos});",
+                self.p.model_name
+            ));
+        } else {
+            self.w.line(format!("const double t{sin} = sin({a});"));
+            self.w.line(format!("const double t{cos} = cos({a});"));
+        }
+    }
+
+    fn sin_cos_pair(&mut self, [(s0, c0, a0), (s1, c1, a1)]: [(u32, u32, &Expr); 2]) {
+        let (a0, a1) = (self.pr(a0), self.pr(a1));
+        self.w.line(format!("double t{s0}, t{c0}, t{s1}, t{c1};"));
+        self.w.line(format!(
+            "{}_sincos2({a0}, {a1}, &t{s0}, &t{c0}, &t{s1}, &t{c1});",
+            self.p.model_name
+        ));
+    }
+
+    fn store(&mut self, slot: u32, value: &Expr) {
+        let v = self.pr(value);
+        self.w.line(format!("{}[{slot}] = {v};", self.out));
+    }
+
+    fn require_pivot(&mut self, value: &Expr, scale: Option<&Expr>, code: i32) {
+        let v = wrap(self.p, self.kind, value, 2);
+        match scale {
+            Some(sc) => {
+                let sc = self.pr(sc);
+                self.w.line(format!(
+                    "if (!({v} > {} * fabs({sc}))) {{",
+                    float_literal(PIVOT_TOLERANCE)
+                ))
+            }
+            None => self.w.line(format!("if (!({v} > 0.0)) {{")),
+        }
+        self.w.indent();
+        self.w
+            .line(format!("return {};", code_name(&self.up, code)));
+        self.w.dedent();
+        self.w.line("}");
+    }
+
+    fn require_condition(&mut self, value: &Expr, test: Test, scale: Option<&Expr>, index: u32) {
+        let holds = match test {
+            Test::Positive => format!("{} > 0.0", wrap(self.p, self.kind, value, 2)),
+            Test::NonNegative => format!("{} >= 0.0", wrap(self.p, self.kind, value, 2)),
+            Test::Zero => format!(
+                "fabs({}) <= {} * fmax(1.0, fabs({}))",
+                self.pr(value),
+                float_literal(ZERO_TOLERANCE),
+                scale.map_or("1.0".to_string(), |s| self.pr(s))
+            ),
+        };
+        self.w.open(format!("if (!({holds}))"));
+        self.w.open("if (violated)");
+        self.w.line(format!("*violated = {index};"));
+        self.w.close("");
+        self.w
+            .line(format!("return {}_INVALID_PARAMETERS;", self.up));
+        self.w.close("");
+    }
+
+    fn require_finite_outputs(&mut self, n_out: usize, code: i32) {
+        if n_out == 0 {
+            return;
+        }
+        self.w.open(format!("for (int i = 0; i < {n_out}; ++i)"));
+        self.w.open(format!(
+            "if (!{}_finite({}[i]))",
+            self.p.model_name, self.out
+        ));
+        self.w
+            .line(format!("return {};", code_name(&self.up, code)));
+        self.w.close("");
+        self.w.close("");
+    }
 }
 
 fn code_name(up: &str, code: i32) -> String {

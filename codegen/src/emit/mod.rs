@@ -11,7 +11,7 @@ mod writer;
 
 pub use writer::SourceWriter;
 
-use crate::optimize::{Expr, Program, Stmt};
+use crate::optimize::{Expr, Function, Program, Stmt, Test};
 use crate::trig::Trig;
 
 /// The version written into generated files and the C version macro.
@@ -54,6 +54,52 @@ pub(crate) fn printed<'a>(p: &Program, stmts: &'a [Stmt]) -> Vec<Printed<'a>> {
         i += 1;
     }
     out
+}
+
+/// What a language prints for each statement of the IR. [`walk`] visits a
+/// function's statements in order and calls one method per statement, so
+/// the statement structure lives here once and a backend is only its
+/// spelling of each (as cbindgen's `LanguageBackend`).
+pub(crate) trait StatementBackend {
+    /// `let t{var} = value;`
+    fn bind(&mut self, var: u32, value: &Expr);
+    /// sin and cos of one argument, by the kernel or libm.
+    fn sin_cos(&mut self, sin: u32, cos: u32, arg: &Expr);
+    /// Two independent sin/cos pairs in one two-lane kernel call.
+    fn sin_cos_pair(&mut self, pairs: [(u32, u32, &Expr); 2]);
+    /// `out[slot] = value;`
+    fn store(&mut self, slot: u32, value: &Expr);
+    /// Return `code` unless `value > tol·|scale|` (`> 0` without a scale).
+    fn require_pivot(&mut self, value: &Expr, scale: Option<&Expr>, code: i32);
+    /// Return the invalid-parameters error for constraint `index` unless
+    /// `value` passes `test`.
+    fn require_condition(&mut self, value: &Expr, test: Test, scale: Option<&Expr>, index: u32);
+    /// Return `code` unless the function's `n_out` results are finite.
+    fn require_finite_outputs(&mut self, n_out: usize, code: i32);
+}
+
+/// Prints `f`'s statements through `backend`, in order.
+pub(crate) fn walk(p: &Program, f: &Function, backend: &mut impl StatementBackend) {
+    for item in printed(p, &f.stmts) {
+        match item {
+            Printed::SinCosPair(pairs) => backend.sin_cos_pair(pairs),
+            Printed::One(Stmt::Let { var, value }) => backend.bind(*var, value),
+            Printed::One(Stmt::SinCos { sin, cos, arg }) => backend.sin_cos(*sin, *cos, arg),
+            Printed::One(Stmt::Store { slot, value }) => backend.store(*slot, value),
+            Printed::One(Stmt::RequirePivot { value, scale, code }) => {
+                backend.require_pivot(value, scale.as_ref(), *code)
+            }
+            Printed::One(Stmt::RequireCondition {
+                value,
+                test,
+                scale,
+                index,
+            }) => backend.require_condition(value, *test, scale.as_ref(), *index),
+            Printed::One(Stmt::RequireFiniteOutputs { code }) => {
+                backend.require_finite_outputs(f.n_out, *code)
+            }
+        }
+    }
 }
 
 /// Whether any function prints a two-lane sin/cos call.

@@ -6,11 +6,11 @@
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use super::{Printed, SINEW_VERSION, printed, type_name};
+use super::{SINEW_VERSION, StatementBackend, type_name, walk};
 use crate::expr::Func;
 use crate::optimize::{
-    CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Stmt,
-    Test, ZERO_TOLERANCE,
+    CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Test,
+    ZERO_TOLERANCE,
 };
 use crate::trig::Trig;
 
@@ -474,102 +474,113 @@ fn out_ident(kind: Kind) -> Ident {
 }
 
 fn body(p: &Program, f: &Function) -> TokenStream {
-    let out = out_ident(f.kind);
-    let mut ts = TokenStream::new();
-    for item in printed(p, &f.stmts) {
-        let s = match item {
-            Printed::SinCosPair([(s0, c0, a0), (s1, c1, a1)]) => {
-                let (s0, c0, s1, c1) = (var(s0), var(c0), var(s1), var(c1));
-                let (a0, a1) = (expr(p, f.kind, a0), expr(p, f.kind, a1));
-                ts.extend(quote!(let [(#s0, #c0), (#s1, #c1)] = Self::sincos([#a0, #a1]);));
-                continue;
-            }
-            Printed::One(s) => s,
-        };
-        ts.extend(match s {
-            Stmt::Let { var: v, value } => {
-                let (v, e) = (var(*v), expr(p, f.kind, value));
-                quote!(let #v = #e;)
-            }
-            Stmt::SinCos { sin, cos, arg } => {
-                let (s, c) = (var(*sin), var(*cos));
-                if p.trig == Trig::Kernel {
-                    let a = expr(p, f.kind, arg);
-                    quote!(let [(#s, #c)] = Self::sincos([#a]);)
-                } else {
-                    let a = receiver(p, f.kind, arg);
-                    quote!(let (#s, #c) = #a.sin_cos();)
-                }
-            }
-            Stmt::Store { slot, value } => {
-                let e = expr(p, f.kind, value);
-                let i = Literal::usize_unsuffixed(*slot as usize);
-                quote!(#out[#i] = #e;)
-            }
-            Stmt::RequirePivot { value, scale, code } => {
-                let v = receiver(p, f.kind, value);
-                let err = error(*code);
-                match scale {
-                    Some(sc) => {
-                        let sc = expr(p, f.kind, sc);
-                        let tol = lit(PIVOT_TOLERANCE);
-                        quote! {
-                            if #v <= #tol * f64::abs(#sc) || #v.is_nan() {
-                                return Err(#err);
-                            }
-                        }
-                    }
-                    None => quote! {
-                        if #v <= 0.0 || #v.is_nan() {
-                            return Err(#err);
-                        }
-                    },
-                }
-            }
-            Stmt::RequireCondition {
-                value,
-                test,
-                scale,
-                index,
-            } => {
-                let v = expr(p, f.kind, value);
-                let i = Literal::usize_unsuffixed(*index as usize);
-                let failed = match (test, scale) {
-                    (Test::Positive, _) => quote!(v <= 0.0),
-                    (Test::NonNegative, _) => quote!(v < 0.0),
-                    (Test::Zero, scale) => {
-                        let tol = lit(ZERO_TOLERANCE);
-                        let s = scale.as_ref().map_or(quote!(1.0), |s| {
-                            let s = expr(p, f.kind, s);
-                            quote!(f64::max(1.0, f64::abs(#s)))
-                        });
-                        quote!(f64::abs(v) > #tol * #s)
-                    }
-                };
+    let mut b = RustBody {
+        p,
+        kind: f.kind,
+        out: out_ident(f.kind),
+        ts: TokenStream::new(),
+    };
+    walk(p, f, &mut b);
+    b.ts
+}
+
+/// The Rust spelling of each statement, as tokens.
+struct RustBody<'a> {
+    p: &'a Program,
+    kind: Kind,
+    out: Ident,
+    ts: TokenStream,
+}
+
+impl StatementBackend for RustBody<'_> {
+    fn bind(&mut self, v: u32, value: &Expr) {
+        let (v, e) = (var(v), expr(self.p, self.kind, value));
+        self.ts.extend(quote!(let #v = #e;));
+    }
+
+    fn sin_cos(&mut self, sin: u32, cos: u32, arg: &Expr) {
+        let (s, c) = (var(sin), var(cos));
+        self.ts.extend(if self.p.trig == Trig::Kernel {
+            let a = expr(self.p, self.kind, arg);
+            quote!(let [(#s, #c)] = Self::sincos([#a]);)
+        } else {
+            let a = receiver(self.p, self.kind, arg);
+            quote!(let (#s, #c) = #a.sin_cos();)
+        });
+    }
+
+    fn sin_cos_pair(&mut self, [(s0, c0, a0), (s1, c1, a1)]: [(u32, u32, &Expr); 2]) {
+        let (s0, c0, s1, c1) = (var(s0), var(c0), var(s1), var(c1));
+        let (a0, a1) = (expr(self.p, self.kind, a0), expr(self.p, self.kind, a1));
+        self.ts
+            .extend(quote!(let [(#s0, #c0), (#s1, #c1)] = Self::sincos([#a0, #a1]);));
+    }
+
+    fn store(&mut self, slot: u32, value: &Expr) {
+        let e = expr(self.p, self.kind, value);
+        let i = Literal::usize_unsuffixed(slot as usize);
+        let out = &self.out;
+        self.ts.extend(quote!(#out[#i] = #e;));
+    }
+
+    fn require_pivot(&mut self, value: &Expr, scale: Option<&Expr>, code: i32) {
+        let v = receiver(self.p, self.kind, value);
+        let err = error(code);
+        self.ts.extend(match scale {
+            Some(sc) => {
+                let sc = expr(self.p, self.kind, sc);
+                let tol = lit(PIVOT_TOLERANCE);
                 quote! {
-                    let v: f64 = #v;
-                    if #failed || v.is_nan() {
-                        return Err(::sinew::Error::InvalidParameters {
-                            constraint: Self::CONSTRAINTS[#i],
-                        });
+                    if #v <= #tol * f64::abs(#sc) || #v.is_nan() {
+                        return Err(#err);
                     }
                 }
             }
-            Stmt::RequireFiniteOutputs { code } => {
-                let err = error(*code);
-                if f.n_out == 0 {
-                    quote!()
-                } else {
-                    quote! {
-                        if !#out.iter().all(|v| v.is_finite()) {
-                            return Err(#err);
-                        }
-                    }
+            None => quote! {
+                if #v <= 0.0 || #v.is_nan() {
+                    return Err(#err);
                 }
+            },
+        });
+    }
+
+    fn require_condition(&mut self, value: &Expr, test: Test, scale: Option<&Expr>, index: u32) {
+        let v = expr(self.p, self.kind, value);
+        let i = Literal::usize_unsuffixed(index as usize);
+        let failed = match test {
+            Test::Positive => quote!(v <= 0.0),
+            Test::NonNegative => quote!(v < 0.0),
+            Test::Zero => {
+                let tol = lit(ZERO_TOLERANCE);
+                let s = scale.map_or(quote!(1.0), |s| {
+                    let s = expr(self.p, self.kind, s);
+                    quote!(f64::max(1.0, f64::abs(#s)))
+                });
+                quote!(f64::abs(v) > #tol * #s)
+            }
+        };
+        self.ts.extend(quote! {
+            let v: f64 = #v;
+            if #failed || v.is_nan() {
+                return Err(::sinew::Error::InvalidParameters {
+                    constraint: Self::CONSTRAINTS[#i],
+                });
             }
         });
     }
-    ts
+
+    fn require_finite_outputs(&mut self, n_out: usize, code: i32) {
+        if n_out == 0 {
+            return;
+        }
+        let err = error(code);
+        let out = &self.out;
+        self.ts.extend(quote! {
+            if !#out.iter().all(|v| v.is_finite()) {
+                return Err(#err);
+            }
+        });
+    }
 }
 
 fn error(code: i32) -> TokenStream {
