@@ -432,7 +432,11 @@ fn auto_leaves_out_derivatives_over_the_budget_and_says_so() {
     let big =
         sinew_codegen::parse_model(&sinew_codegen::samples::n_link_chain(12), "chain.rs").unwrap();
     let auto = Program::build(&big);
-    let DerivativeStatus::OverBudget { operations } = auto.derivatives else {
+    let DerivativeStatus::OverBudget {
+        operations,
+        estimated: false,
+    } = auto.derivatives
+    else {
         panic!("{:?}", auto.derivatives)
     };
     assert!(operations > DERIVATIVE_BUDGET && !auto.has_derivatives());
@@ -456,6 +460,13 @@ fn auto_leaves_out_derivatives_over_the_budget_and_says_so() {
             "{ext}"
         );
     }
+    // Far over the budget, Auto estimates instead of building them.
+    let long =
+        sinew_codegen::parse_model(&sinew_codegen::samples::spatial_chain(20), "chain.rs").unwrap();
+    assert!(matches!(
+        Program::build(&long).derivatives,
+        DerivativeStatus::OverBudget { estimated: true, operations } if operations > 4 * DERIVATIVE_BUDGET
+    ));
     let small = sinew_codegen::samples::n_link_chain(4);
     let small = sinew_codegen::parse_model(&small, "chain.rs").unwrap();
     assert_eq!(

@@ -178,8 +178,20 @@ pub(super) fn build(model: &Model, derivatives: super::Derivatives) -> Program {
         true,
     ));
 
+    // The derivatives cost about NX rhs's: far over the budget, Auto does
+    // not build them only to drop them (1 s for the 3-D 20-link chain).
+    let rhs_ops = functions
+        .iter()
+        .find(|f| f.kind == Kind::Rhs)
+        .map_or(0, |f| f.op_counts().total());
+    let estimate = rhs_ops * (2 * n + nz);
     let status = if derivatives == super::Derivatives::Off {
         super::DerivativeStatus::NotRequested
+    } else if derivatives == super::Derivatives::Auto && estimate > 4 * super::DERIVATIVE_BUDGET {
+        super::DerivativeStatus::OverBudget {
+            operations: estimate,
+            estimated: true,
+        }
     } else {
         // Built on copies, so leaving them out leaves no trace (no
         // constants of theirs in prepare).
@@ -195,7 +207,10 @@ pub(super) fn build(model: &Model, derivatives: super::Derivatives) -> Program {
         );
         let operations: usize = fs.iter().map(|f| f.op_counts().total()).sum();
         if derivatives == super::Derivatives::Auto && operations > super::DERIVATIVE_BUDGET {
-            super::DerivativeStatus::OverBudget { operations }
+            super::DerivativeStatus::OverBudget {
+                operations,
+                estimated: false,
+            }
         } else {
             functions.extend(fs);
             arena = darena;

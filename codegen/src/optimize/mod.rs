@@ -275,9 +275,11 @@ pub enum DerivativeStatus {
     /// [`Derivatives::Off`].
     NotRequested,
     /// [`Derivatives::Auto`] left them out: they would have taken
-    /// `operations`, more than [`DERIVATIVE_BUDGET`].
+    /// `operations`, more than [`DERIVATIVE_BUDGET`] (counted, or estimated
+    /// as NX times the rhs's when that is over four budgets).
     OverBudget {
         operations: usize,
+        estimated: bool,
     },
 }
 
@@ -287,8 +289,12 @@ impl DerivativeStatus {
         match self {
             DerivativeStatus::Generated => "generated".to_string(),
             DerivativeStatus::NotRequested => "left out on request".to_string(),
-            DerivativeStatus::OverBudget { operations } => format!(
-                "left out: {operations} operations, over the budget of {DERIVATIVE_BUDGET} (ask for them with --derivatives on or Builder::derivatives(Derivatives::On))"
+            DerivativeStatus::OverBudget {
+                operations,
+                estimated,
+            } => format!(
+                "left out: {}{operations} operations, over the budget of {DERIVATIVE_BUDGET} (ask for them with --derivatives on or Builder::derivatives(Derivatives::On))",
+                if estimated { "about " } else { "" }
             ),
         }
     }
