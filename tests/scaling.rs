@@ -79,3 +79,42 @@ fn recursive_chains_stay_within_their_operation_bounds() {
         "N = 10: {planar10}, N = 20: {planar20}"
     );
 }
+
+/// Big models stay small in generated code: the 20-link planar and 3-D
+/// chains and a 30-coordinate chain (the derivatives are left out by
+/// `Derivatives::Auto` there). The bounds are about 30 % above what they
+/// measure (174, 446 and 354 kB); the README's "Big models" gives their
+/// compile times.
+#[test]
+fn big_models_have_bounded_generated_code() {
+    use sinew_codegen::optimize::{DerivativeStatus, Program};
+    for (name, src, bound) in [
+        (
+            "planar 20",
+            sinew_codegen::samples::n_link_chain(20),
+            230_000,
+        ),
+        (
+            "spatial 20",
+            sinew_codegen::samples::spatial_chain(20),
+            580_000,
+        ),
+        (
+            "planar 30",
+            sinew_codegen::samples::n_link_chain(30),
+            460_000,
+        ),
+    ] {
+        let m = sinew_codegen::parse_model(&src, "chain.rs").unwrap();
+        let p = Program::build(&m);
+        assert!(
+            matches!(p.derivatives, DerivativeStatus::OverBudget { .. }),
+            "{name}: {:?}",
+            p.derivatives
+        );
+        let (h, c) = sinew_codegen::emit::c::emit(&p);
+        let size = h.len() + c.len();
+        println!("{name}: {} nodes, generated C {size} bytes", p.nodes);
+        assert!(size <= bound, "{name}: {size} bytes of C, over {bound}");
+    }
+}
