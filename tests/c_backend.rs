@@ -589,16 +589,67 @@ fn wrapping_models_raise_no_fp_exception_with_traps_enabled() {
 }
 
 #[test]
+fn piecewise_branches_raise_no_fp_exception_with_traps_enabled() {
+    // Both branches are straight-line code; each partial function's argument
+    // is guarded where its branch is not taken (expr/subst.rs guard_branch).
+    // Every branch is finite where it is taken over the harness's sweep
+    // (coordinates in [−π, π], q = 0 included); untaken, each would raise
+    // an exception: log(0), 1/0, sqrt(−1), asin(2), acos(−3), exp(942).
+    let src = "fn branches() {
+        let q = coordinate(0.5, 0.3);
+        let p = coordinate(-0.2, 0.1);
+        let a = parameter(2.0);
+        kinetic_energy(q.dt().powi(2) + p.dt().powi(2));
+        let s = sqrt(q);
+        output(\"shared\", piecewise(q > 0, s, 0) + piecewise(q > 0, 2 * s + 1, 1));
+        output(\"logs\", piecewise(q > 0, ln(q) + 1 / q + q.powf(p), exp(q)));
+        output(\"inverse\", piecewise(0.25 > p * p, asin(2 * p) + acos(p) + tan(p), sqrt(p * p - 0.25)));
+        output(\"nested\", piecewise(q > 0, piecewise(p > 0, ln(p * q), sqrt(-p) / q), cosh(q) + sinh(q)));
+        output(\"growth\", piecewise(q < 0.5, exp(300 * q), 0));
+        potential_energy(a * piecewise(q > 0, q * ln(q), q * q));
+    }";
+    let dir = std::env::temp_dir().join(format!("sinew-c-traps-pw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let program = write_model("branches", src, &dir);
+    let samples = 20_000;
+    std::fs::write(dir.join("main.c"), trap_harness(&program, samples)).unwrap();
+    let ok = build_and_run("gcc", &["-std=c99"], &dir, "branches", "traps");
+    assert!(
+        ok[0] > 0.5 * samples as f64,
+        "{} of {samples} states",
+        ok[0]
+    );
+    let _ = std::fs::remove_dir_all(dir);
+    // Where a branch is taken, its value is the unguarded one.
+    let m = sinew_codegen::parse_model(src, "branches.rs").unwrap();
+    let e = m.evaluate(&[2.0], &[0.7, 0.3], &[0.0, 0.0]).unwrap();
+    let want_logs = 0.7f64.ln() + 1.0 / 0.7 + 0.7f64.powf(0.3);
+    let want_inverse = 0.6f64.asin() + 0.3f64.acos() + 0.3f64.tan();
+    let want_nested = (0.3f64 * 0.7).ln();
+    let e2 = m.evaluate(&[2.0], &[0.2, -0.4], &[0.0, 0.0]).unwrap();
+    assert!((e2.outputs[4] - 60f64.exp()).abs() <= 1e-14 * 60f64.exp());
+    assert!((e2.outputs[3] - (0.4f64.sqrt() / 0.2)).abs() <= 1e-14);
+    for (got, want) in [
+        (e.outputs[1], want_logs),
+        (e.outputs[2], want_inverse),
+        (e.outputs[3], want_nested),
+    ] {
+        assert!(
+            (got - want).abs() <= 1e-14 * want.abs().max(1.0),
+            "{got} vs {want}"
+        );
+    }
+}
+
+#[test]
 fn the_trap_harness_catches_an_unguarded_branch() {
-    // Proof that the harness above can fail: a square root shared by two
-    // `piecewise` branches is a temporary computed before either test, so
-    // at q < 0 it traps (a branch used once is inlined into C's lazy `?:`).
+    // Proof that the harness above can fail: a square root outside any
+    // `piecewise` is nobody's branch, so nothing guards it, and at q < 0 it
+    // traps.
     let src = "fn unguarded() {
         let q = coordinate(0.5, 0.0);
         kinetic_energy(q.dt().powi(2));
-        let s = sqrt(q);
-        output(\"y\", piecewise(q > 0, s, 0));
-        output(\"z\", piecewise(q > 0, 2 * s + 1, 1));
+        output(\"y\", sqrt(q));
     }";
     let dir = std::env::temp_dir().join(format!("sinew-c-traps-self-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -216,7 +216,7 @@ fn mode(re: f64, im: f64) -> Value {
         json!({ "re": re, "im": 0.0, "kind": "real", "time_constant": if re != 0.0 { json!(-1.0 / re) } else { Value::Null } })
     } else {
         json!({ "re": re, "im": im, "kind": "oscillatory", "natural_frequency_rad_s": wn,
-                "natural_frequency_hz": wn / std::f64::consts::TAU, "damping_ratio": -re / wn })
+                "natural_frequency_hz": wn / std::f64::consts::TAU, "damping_ratio": -re / wn + 0.0 })
     }
 }
 

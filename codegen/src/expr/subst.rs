@@ -33,3 +33,85 @@ impl Arena {
         done[&e]
     }
 }
+
+impl Arena {
+    /// `e` as the branch of `piecewise(cond, …)` taken when `cond > 0`
+    /// (`when_positive`) or otherwise, with every partial function's
+    /// state-dependent argument guarded: replaced by a harmless value where
+    /// the branch is not taken (1 for ln, powers and quotients, 0 for exp,
+    /// sinh, cosh, tan, asin and acos). Where the branch is taken it is the
+    /// same value; where it is not, straight-line code that computes it
+    /// anyway raises no FP exception (no log(0), sqrt(−1), 1/0 or overflow).
+    /// Parameter-only arguments are left alone, so they stay in prepare.
+    pub fn guard_branch(&mut self, cond: ExprId, e: ExprId, when_positive: bool) -> ExprId {
+        let mut done: HashMap<ExprId, ExprId> = HashMap::new();
+        let one = self.one();
+        let zero = self.zero();
+        for n in self.reachable(&[e]) {
+            let get = |x: &ExprId| done[x];
+            let guard = |a: &mut Arena, x: ExprId, safe: ExprId| -> ExprId {
+                if a.is_parameter_only(x) {
+                    x
+                } else if when_positive {
+                    a.select(cond, x, safe)
+                } else {
+                    a.select(cond, safe, x)
+                }
+            };
+            let new = match self.node(n).clone() {
+                Node::Sym(_) | Node::Rat(_) | Node::Float(_) | Node::Undefined => n,
+                Node::Add(xs) => {
+                    let v: Vec<ExprId> = xs.iter().map(get).collect();
+                    self.add(&v)
+                }
+                Node::Mul(xs) => {
+                    let v: Vec<ExprId> = xs.iter().map(get).collect();
+                    self.mul(&v)
+                }
+                Node::Pow(b, x) => {
+                    let (b2, x2) = (get(&b), get(&x));
+                    match self.as_num(x2) {
+                        // Positive integer powers are total.
+                        Some(k) if !k.is_negative() && k.to_f64().fract() == 0.0 => {
+                            self.pow(b2, x2)
+                        }
+                        Some(_) => {
+                            let g = guard(self, b2, one);
+                            self.pow(g, x2)
+                        }
+                        None => {
+                            let gb = guard(self, b2, one);
+                            let gx = guard(self, x2, zero);
+                            self.pow(gb, gx)
+                        }
+                    }
+                }
+                Node::Func(f, a) => {
+                    let a2 = get(&a);
+                    let safe = match f {
+                        super::Func::Ln => Some(one),
+                        super::Func::Exp
+                        | super::Func::Sinh
+                        | super::Func::Cosh
+                        | super::Func::Tan
+                        | super::Func::Asin
+                        | super::Func::Acos => Some(zero),
+                        _ => None,
+                    };
+                    match safe {
+                        Some(s) => {
+                            let g = guard(self, a2, s);
+                            self.func(f, g)
+                        }
+                        None => self.func(f, a2),
+                    }
+                }
+                Node::Atan2(y, x) => self.atan2(get(&y), get(&x)),
+                Node::Select(c, a, b) => self.select(get(&c), get(&a), get(&b)),
+                Node::Group(x) => self.group(get(&x)),
+            };
+            done.insert(n, new);
+        }
+        done[&e]
+    }
+}

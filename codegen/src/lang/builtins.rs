@@ -264,6 +264,10 @@ impl Interp<'_> {
                     ));
                 }
                 let (t, f) = (self.scalar(&args[1])?, self.scalar(&args[2])?);
+                // Each branch guarded where it is not taken: the generated
+                // code computes both, and must not raise FP exceptions.
+                let t = a(self).guard_branch(c, t, true);
+                let f = a(self).guard_branch(c, f, false);
                 Value::Scalar(a(self).select(c, t, f))
             }
             "dot" => {
