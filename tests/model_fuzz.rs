@@ -92,6 +92,9 @@ fn downstream(src: &str) {
         .arena
         .print_shared(&roots, sinew_codegen::expr::Notation::Latex);
     let p = sinew_codegen::optimize::Program::build(&m);
+    if p.has_derivatives() {
+        let _ = jacobian_matches_differences(&m, &p, src);
+    }
     let files = sinew_codegen::builder::render(&p, true, true, true);
     // Every 20th derived model's C through the strict compiler.
     if CASES.fetch_add(1, std::sync::atomic::Ordering::Relaxed) % 20 == 0 {
@@ -116,6 +119,104 @@ fn downstream(src: &str) {
             out.status.success(),
             "generated C does not compile:\n{}\n{src}",
             String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+/// The exact Jacobian of a mutant at its initial state against central
+/// differences of its rhs (Richardson-extrapolated), where the rhs is
+/// smooth there (differences at h and h/2 agree) and both are finite.
+/// Returns how many entries it compared.
+fn jacobian_matches_differences(
+    m: &sinew_codegen::Model,
+    p: &sinew_codegen::optimize::Program,
+    src: &str,
+) -> usize {
+    use sinew_codegen::optimize::Kind;
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    let tape = Tape::new(p);
+    let mut regs = Registers::default();
+    let mut c = vec![0.0; p.nc];
+    let params: Vec<f64> = p.parameters.iter().map(|x| x.1).collect();
+    if tape
+        .run(Kind::Prepare, &[], &[], &[], &params, &mut c, &mut regs)
+        .is_err()
+        || c.iter().any(|v| !v.is_finite())
+    {
+        return 0;
+    }
+    let x: Vec<f64> = m
+        .coordinates
+        .iter()
+        .map(|q| q.initial_value)
+        .chain(m.coordinates.iter().map(|q| q.initial_speed))
+        .chain(m.initial_states())
+        .collect();
+    let u = m.default_inputs();
+    let nx = x.len();
+    let mut rhs = |xs: &[f64]| -> Option<Vec<f64>> {
+        let mut out = vec![0.0; nx];
+        tape.run_state(Kind::Rhs, xs, &u, &c, &[], &mut out, &mut regs)
+            .ok()?;
+        out.iter()
+            .all(|v| v.is_finite() && v.abs() < 1e12)
+            .then_some(out)
+    };
+    if rhs(&x).is_none() {
+        return 0;
+    }
+    let mut j = vec![0.0; nx * nx];
+    let mut regs2 = Registers::default();
+    if tape
+        .run_state(Kind::Jacobian, &x, &u, &c, &[], &mut j, &mut regs2)
+        .is_err()
+    {
+        return 0;
+    }
+    let mut compared = 0;
+    for k in 0..nx {
+        let col = |h: f64, rhs: &mut dyn FnMut(&[f64]) -> Option<Vec<f64>>| -> Option<Vec<f64>> {
+            let (mut a, mut b) = (x.clone(), x.clone());
+            a[k] += h;
+            b[k] -= h;
+            let (fa, fb) = (rhs(&a)?, rhs(&b)?);
+            Some((0..nx).map(|i| (fa[i] - fb[i]) / (2.0 * h)).collect())
+        };
+        let h = 1e-5 * x[k].abs().max(1.0);
+        let (Some(c1), Some(c2)) = (col(h, &mut rhs), col(h / 2.0, &mut rhs)) else {
+            continue;
+        };
+        for i in 0..nx {
+            let scale = c2[i].abs().max(1.0);
+            if (c1[i] - c2[i]).abs() > 1e-6 * scale {
+                continue; // not smooth here
+            }
+            let fd = (4.0 * c2[i] - c1[i]) / 3.0;
+            let exact = j[i * nx + k];
+            assert!(
+                (exact - fd).abs() <= 1e-5 * scale,
+                "d xdot[{i}]/d x[{k}]: exact {exact} vs differences {fd}\n{src}"
+            );
+            compared += 1;
+        }
+    }
+    compared
+}
+
+#[test]
+fn the_fuzzers_jacobian_check_compares_the_unmutated_models_whole() {
+    for src in [SEED, PENDULUM, SINK, TREE, ELBOW] {
+        let m = sinew_codegen::lang::parse_model(src, "fuzz.rs").unwrap();
+        let p = sinew_codegen::optimize::Program::build_with(
+            &m,
+            sinew_codegen::optimize::Derivatives::On,
+        );
+        let nx = p.nx();
+        let compared = jacobian_matches_differences(&m, &p, src);
+        assert!(
+            4 * compared >= 3 * nx * nx,
+            "{compared} of {} entries\n{src}",
+            nx * nx
         );
     }
 }
