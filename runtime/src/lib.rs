@@ -33,7 +33,9 @@
 //! A generated model implements [`System`], whose functions mirror the
 //! generated C entry points one for one (`<model>_prepare`, `_mass_matrix`,
 //! `_forcing`, `_rhs`, `_energy`, `_outputs`). Integrators and the simulate
-//! command build on it. [`StaticSystem`] gives the same functions on
+//! command build on it. [`Jacobians`] adds the exact derivatives and the
+//! implicit form (`_jacobian`, `_input_jacobian`, `_residual` and its sparse
+//! Jacobians), for stiff solvers, linearization and optimal control. [`StaticSystem`] gives the same functions on
 //! statically sized nalgebra vectors and matrices (`SVector`, `SMatrix`,
 //! on the stack). Besides nalgebra the crate has no dependency, so it can
 //! sit inside a simulator or an embedded controller.
@@ -208,6 +210,33 @@ pub trait System {
 /// as in [`System`]; `j` is NX·NX and `b` NX·NU row-major, the sparse
 /// Jacobians hold their structurally nonzero entries in the CSR order of the
 /// pattern constants (every entry outside the pattern is exactly zero).
+///
+/// ```
+/// use sinew::Jacobians;
+///
+/// #[sinew::model]
+/// fn damped() {
+///     let x = coordinate(1.0, 0.0);
+///     let k = parameter(4.0);
+///     let c = parameter(0.5);
+///     kinetic_energy(x.dt().powi(2) / 2);
+///     potential_energy(k / 2 * x.powi(2));
+///     generalized_force(x, -c * x.dt());
+/// }
+///
+/// let cst = Damped::prepare(&Damped::DEFAULTS);
+/// let x = Damped::INITIAL_STATE;
+/// // ẋ = [v; −k x − c v]: ∂ẋ/∂x = [[0, 1], [−k, −c]].
+/// let mut j = [0.0; 4];
+/// <Damped as Jacobians>::jacobian(0.0, &x, &[], &cst, &mut j).unwrap();
+/// assert_eq!(j, [0.0, 1.0, -4.0, -0.5]);
+/// // The implicit form at ẋ = rhs(x) is zero, and ∂r/∂ẋ = [[1, 0], [0, M]].
+/// let xdot = Damped::rhs(0.0, &x, &[], &cst).unwrap();
+/// let mut r = [1.0; 2];
+/// <Damped as Jacobians>::residual(0.0, &x, &xdot, &[], &cst, &mut r).unwrap();
+/// assert_eq!(r, [0.0, 0.0]);
+/// assert_eq!(Damped::RESIDUAL_JACOBIAN_XDOT_ROW_PTR, [0, 1, 2]);
+/// ```
 pub trait Jacobians: System {
     const RESIDUAL_JACOBIAN_X_ROW_PTR: &'static [usize];
     const RESIDUAL_JACOBIAN_X_COLS: &'static [usize];
