@@ -81,7 +81,7 @@ pub use sinew_integrate as integrate;
 pub use nalgebra;
 
 mod static_system;
-pub use static_system::StaticSystem;
+pub use static_system::{StaticJacobians, StaticSystem};
 
 use std::fmt;
 

@@ -6,7 +6,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::{Error, System};
+use crate::{Error, Jacobians, System};
 
 /// A [`System`] whose sizes are known at compile time: `NQ` coordinates,
 /// `NX = 2·NQ + NZ` states, `NU` inputs, `NP` parameters, `NC` prepared
@@ -129,5 +129,96 @@ pub trait StaticSystem<
         let mut y = SVector::<f64, NY>::zeros();
         Self::outputs(x.as_slice(), u.as_slice(), c.as_slice(), y.as_mut_slice())?;
         Ok(y)
+    }
+}
+
+/// The exact derivatives of a [`Jacobians`] model on statically sized
+/// nalgebra types (the sparse residual Jacobians stay in CSR slices:
+/// [`Jacobians::residual_jacobian_x`]).
+///
+/// ```
+/// use sinew::StaticJacobians;
+/// use sinew::nalgebra::{SMatrix, SVector};
+///
+/// #[sinew::model]
+/// fn motor() {
+///     let q = coordinate(0.0, 0.0);
+///     let tau = state(0.0);
+///     let u = input("u", 0.0);
+///     rate(tau, (u - tau) / 0.1);
+///     kinetic_energy(q.dt().powi(2));
+///     generalized_force(q, tau);
+/// }
+///
+/// let c = Motor::prepare(&Motor::DEFAULTS);
+/// let c = SVector::<f64, { Motor::NC }>::from_column_slice(&c);
+/// let x = SVector::<f64, 3>::zeros();
+/// let u = SVector::<f64, 1>::new(1.0);
+/// let a: SMatrix<f64, 3, 3> = Motor::jacobian_at(0.0, &x, &u, &c)?;
+/// let b: SMatrix<f64, 3, 1> = Motor::input_jacobian_at(0.0, &x, &u, &c)?;
+/// // q̈ = τ/2 (M = 2), τ̇ = (u − τ)/0.1.
+/// assert_eq!(a[(1, 2)], 0.5);
+/// assert_eq!(a[(2, 2)], -10.0);
+/// assert_eq!(b[(2, 0)], 10.0);
+/// # Ok::<(), sinew::Error>(())
+/// ```
+pub trait StaticJacobians<const NX: usize, const NU: usize, const NC: usize>: Jacobians {
+    /// ∂ẋ/∂x.
+    fn jacobian_at(
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        c: &SVector<f64, NC>,
+    ) -> Result<SMatrix<f64, NX, NX>, Error> {
+        let mut j = SMatrix::<f64, NX, NX>::zeros();
+        // Jacobians writes row-major; nalgebra stores column-major.
+        Self::jacobian(
+            t,
+            x.as_slice(),
+            u.as_slice(),
+            c.as_slice(),
+            j.as_mut_slice(),
+        )?;
+        j.transpose_mut();
+        Ok(j)
+    }
+
+    /// ∂ẋ/∂u.
+    fn input_jacobian_at(
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        c: &SVector<f64, NC>,
+    ) -> Result<SMatrix<f64, NX, NU>, Error> {
+        // Row-major NX × NU is column-major NU × NX.
+        let mut bt = SMatrix::<f64, NU, NX>::zeros();
+        Self::input_jacobian(
+            t,
+            x.as_slice(),
+            u.as_slice(),
+            c.as_slice(),
+            bt.as_mut_slice(),
+        )?;
+        Ok(bt.transpose())
+    }
+
+    /// r(x, ẋ, u) = [q̇ − v; M v̇ − f; ż − g].
+    fn residual_at(
+        t: f64,
+        x: &SVector<f64, NX>,
+        xdot: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        c: &SVector<f64, NC>,
+    ) -> Result<SVector<f64, NX>, Error> {
+        let mut r = SVector::<f64, NX>::zeros();
+        Self::residual(
+            t,
+            x.as_slice(),
+            xdot.as_slice(),
+            u.as_slice(),
+            c.as_slice(),
+            r.as_mut_slice(),
+        )?;
+        Ok(r)
     }
 }

@@ -653,6 +653,7 @@ impl ::sinew::Jacobians for SphereMuscle {
         Ok(())
     }
 }
+impl ::sinew::StaticJacobians<4, 0, 23> for SphereMuscle {}
 impl ::sinew::System for SphereMuscle {
     const NAME: &'static str = "sphere_muscle";
     const NQ: usize = 2;

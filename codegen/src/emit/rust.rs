@@ -110,6 +110,8 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
                 const RESIDUAL_JACOBIAN_XDOT_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_XDOT_COLS;
                 #(#derivative_fns)*
             }
+
+            impl ::sinew::StaticJacobians<#nx, #nu, #nc> for #ty {}
         }
     } else {
         quote!()
