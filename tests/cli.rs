@@ -769,11 +769,41 @@ fn linearize_finds_the_pendulums_equilibrium_and_its_modes() {
 fn linearize_reports_bad_input_in_one_line() {
     let model = support::model_path("driven_pendulum");
     let seed = support::model_path("sphere_muscle");
+    // A falling mass has no static equilibrium.
+    let dir = temp_dir("linearize-bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let falling = dir.join("falling.rs");
+    std::fs::write(
+        &falling,
+        "fn falling() {
+            let y = coordinate(1.0, 0.0);
+            let N = ReferenceFrame::inertial();
+            particle(Point::fixed().locate(y * N.y), 2.0);
+            gravity(-9.81 * N.y);
+        }",
+    )
+    .unwrap();
     for (m, args, needle) in [
         (&model, vec!["--at", "phi=1"], "--at: unknown name `phi`"),
         (&model, vec!["--input", "command=x"], "is not a number"),
         (&seed, vec!["--input", "u=1"], "has no inputs"),
         (&seed, vec!["--set", "R=-1"], "violate"),
+        (&seed, vec!["--states", "a=1"], "has no first-order states"),
+        (
+            &model,
+            vec!["--states", "torque=1"],
+            "--states: unknown name `torque`",
+        ),
+        (
+            &seed,
+            vec!["--at", "theta=0"],
+            "the mass matrix is singular",
+        ),
+        (
+            &falling,
+            vec!["--equilibrium"],
+            "no static equilibrium found",
+        ),
     ] {
         let mut all = vec!["linearize", m.to_str().unwrap()];
         all.extend(args);
@@ -783,6 +813,7 @@ fn linearize_reports_bad_input_in_one_line() {
         assert_eq!(err.lines().count(), 1, "{err}");
         assert!(err.contains(needle), "{all:?}: {err}");
     }
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// Runs `sinew` with raw bytes on stdin.

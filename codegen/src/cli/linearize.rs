@@ -117,13 +117,18 @@ impl Derivatives {
         self.call(Kind::Rhs, x, u, self.nx)
     }
 
+    /// ∂ẋ/∂x, row-major.
+    pub(super) fn jacobian(&mut self, x: &[f64], u: &[f64]) -> Result<Vec<f64>, String> {
+        self.call(Kind::Jacobian, x, u, self.nx * self.nx)
+    }
+
     /// (∂ẋ/∂x, ∂ẋ/∂u), row-major.
     pub(super) fn jacobians(
         &mut self,
         x: &[f64],
         u: &[f64],
     ) -> Result<(Vec<f64>, Vec<f64>), String> {
-        let a = self.call(Kind::Jacobian, x, u, self.nx * self.nx)?;
+        let a = self.jacobian(x, u)?;
         let b = self.call(Kind::InputJacobian, x, u, self.nx * self.nu)?;
         Ok((a, b))
     }
@@ -170,7 +175,7 @@ fn equilibrium(d: &mut Derivatives, x: &mut [f64], u: &[f64], n: usize) -> Resul
         if r.amax() <= 1e-12 * scale {
             return Ok(iteration);
         }
-        let (j, _) = d.jacobians(x, u)?;
+        let j = d.jacobian(x, u)?;
         let rows_of = |r: usize| if r < n { n + r } else { r };
         let jac = DMatrix::from_fn(free.len(), free.len(), |a, b| {
             j[rows_of(free[a]) * nx + free[b]]

@@ -10,7 +10,7 @@
 //! structurally nonzero entries, listed in their [`Pattern`].
 
 use super::lower::{Lowerer, Mode};
-use super::solve::{self, Factors};
+use super::solve::{self, Factors, is_zero};
 use super::{CODE_NON_FINITE, Expr, Function, Input, Kind, Pattern, Stmt};
 use crate::expr::{Arena, ExprId, Symbol};
 
@@ -177,10 +177,6 @@ fn schedule(lw: &mut Lowerer<'_>, d: &Derivatives, needs: Needs) -> Values {
     }
 }
 
-fn is_zero(e: &Expr) -> bool {
-    matches!(e, Expr::Lit(v) if *v == 0.0)
-}
-
 /// Σ ±a·b over the pairs, zeros folded; `None` when nothing is left.
 fn signed_products(terms: Vec<(bool, Expr, Expr)>) -> Option<Expr> {
     let mut out: Vec<(bool, Expr)> = Vec::new();
@@ -241,17 +237,9 @@ fn plus(a: &Expr, products: Vec<(bool, Expr, Expr)>) -> Expr {
     }
 }
 
-/// Binds a non-leaf to a temporary.
+/// Binds a non-leaf to a temporary (the solve's binding).
 fn bind(lw: &mut Lowerer<'_>, value: Expr) -> Expr {
-    match value {
-        Expr::Lit(_) | Expr::Var(_) | Expr::Input(_) => value,
-        _ => {
-            let var = lw.n_vars;
-            lw.n_vars += 1;
-            lw.stmts.push(Stmt::Let { var, value });
-            Expr::Var(var)
-        }
-    }
+    solve::bind(&mut lw.stmts, &mut lw.n_vars, value)
 }
 
 /// Factors M with the rhs's LDLᵀ.

@@ -11,7 +11,7 @@
 
 use super::{CODE_SINGULAR, Expr, Input, Stmt};
 
-fn is_zero(e: &Expr) -> bool {
+pub(super) fn is_zero(e: &Expr) -> bool {
     matches!(e, Expr::Lit(v) if *v == 0.0)
 }
 
@@ -43,7 +43,7 @@ fn minus_sum(a: &Expr, products: Vec<Expr>) -> Expr {
 }
 
 /// Binds `value` to a fresh temporary unless it is already a leaf.
-fn bind(stmts: &mut Vec<Stmt>, n_vars: &mut u32, value: Expr) -> Expr {
+pub(super) fn bind(stmts: &mut Vec<Stmt>, n_vars: &mut u32, value: Expr) -> Expr {
     match value {
         Expr::Lit(_) | Expr::Var(_) | Expr::Input(_) => value,
         _ => {

@@ -311,12 +311,6 @@ impl Tape {
         self.function(kind).n_out
     }
 
-    /// Whether the program had the function `kind` (the derivative kinds
-    /// are optional, [`Program::build_with`]).
-    pub fn has(&self, kind: Kind) -> bool {
-        self.functions.iter().any(|f| f.kind == kind)
-    }
-
     /// `s` = [q, q̇, z, u, ẋ].
     fn exec(
         &self,
