@@ -254,6 +254,12 @@ fn simulate_reports_bad_input_in_one_line() {
             vec!["--t-end", "1e9", "--method", "rk4", "--dt-out", "1e-9"],
             "samples",
         ),
+        // Streamed, a long run is bounded by the disk and --max-csv-gb.
+        (
+            vec!["--t-end", "1e3", "--dt-out", "1e-3", "--max-csv-gb", "0.01"],
+            "more than --max-csv-gb 0.01",
+        ),
+        (vec!["--max-csv-gb=-1"], "--max-csv-gb must be positive"),
         // A fixed 1,000,000 steps stopped long runs with no way round.
         (vec!["--max-steps", "0"], "--max-steps must be at least 1"),
         (vec!["--max-steps", "20"], "too many steps (20)"),
@@ -272,6 +278,97 @@ fn simulate_reports_bad_input_in_one_line() {
             "{args:?}: {err}"
         );
     }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Runs `sinew` with output to files and returns (exit code, peak resident
+/// set in kB) from the kernel's own accounting of that child.
+#[cfg(unix)]
+#[allow(clippy::zombie_processes)] // reaped by wait4, which also gives its rusage
+fn sinew_peak_rss(args: &[&str]) -> (i32, i64) {
+    let child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args(args)
+        .current_dir(support::root())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("sinew runs");
+    let mut status = 0;
+    // SAFETY: wait4 on our own child, writing into locals; the Child is
+    // never waited on again (dropping it does not wait).
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as i32);
+    let code = if libc::WIFEXITED(status) {
+        libc::WEXITSTATUS(status)
+    } else {
+        -1
+    };
+    (code, usage.ru_maxrss)
+}
+
+/// Long runs stream their samples to the CSV: a run of 300,001 samples
+/// (a 50 MB CSV, which the old in-memory trajectory held twice over)
+/// peaks within a few MB of a run of 3,001, and writes every line.
+#[cfg(unix)]
+#[test]
+fn simulate_streams_long_runs_in_bounded_memory() {
+    let mut peaks = Vec::new();
+    for (t_end, lines) in [("3", 3_002), ("300", 300_002)] {
+        let dir = temp_dir(&format!("stream-{t_end}"));
+        let (code, peak) = sinew_peak_rss(&[
+            "simulate",
+            "examples/models/sphere_muscle.rs",
+            "--t-end",
+            t_end,
+            "--dt-out",
+            "1e-3",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0);
+        let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+        assert_eq!(csv.lines().count(), lines);
+        let last = csv.lines().last().unwrap();
+        assert!(last.starts_with(&format!("{t_end}.0,")), "{last}");
+        for plot in ["coordinates", "energy_drift", "output_L_tot"] {
+            assert!(dir.join(format!("{plot}.svg")).exists());
+        }
+        peaks.push(peak);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    assert!(
+        peaks[1] < peaks[0] + 12 * 1024,
+        "peak RSS {} kB for 300,001 samples against {} kB for 3,001",
+        peaks[1],
+        peaks[0]
+    );
+}
+
+/// A run that fails leaves no trajectory.csv (nor its temporary file)
+/// behind as if it were complete.
+#[test]
+fn a_failed_simulation_leaves_no_partial_csv() {
+    let dir = temp_dir("failed");
+    let d = dir.to_str().unwrap();
+    let (code, _, err) = sinew(
+        &[
+            "simulate",
+            "examples/models/sphere_muscle.rs",
+            "--out",
+            d,
+            "--max-steps",
+            "50",
+        ],
+        "",
+    );
+    assert_eq!(code, 1, "{err}");
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
     let _ = std::fs::remove_dir_all(dir);
 }
 

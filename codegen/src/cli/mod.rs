@@ -8,6 +8,7 @@ mod eval;
 mod linearize;
 mod picture;
 mod plots;
+mod record;
 mod show;
 mod simulate;
 mod sweep;

@@ -43,6 +43,10 @@ pub struct Args {
     /// The most integrator steps (accepted and rejected) before giving up.
     #[arg(long, default_value_t = 1_000_000)]
     pub max_steps: usize,
+    /// The largest trajectory CSV to write, in GB; a finer grid is refused
+    /// before the run (as is one that would not fit on the disk).
+    #[arg(long, default_value_t = MAX_CSV_GB)]
+    pub max_csv_gb: f64,
     /// Output directory (default ./sinew-out/MODEL/).
     #[arg(long)]
     pub out: Option<String>,
@@ -84,6 +88,11 @@ impl Inputs {
             table = read_input_csv(path, &names)?;
         }
         Ok(Inputs { constant, table })
+    }
+
+    /// The number of inputs.
+    pub(super) fn len(&self) -> usize {
+        self.constant.len()
     }
 
     /// u(t) into `out`.
@@ -234,9 +243,8 @@ pub fn run(model: &Model, args: &Args) -> i32 {
     }
 }
 
-/// The most output samples a run keeps in memory (each a state and its
-/// outputs; 10⁷ samples of the seed are about 0.5 GB).
-const MAX_SAMPLES: usize = 10_000_000;
+/// The largest CSV a run writes without being asked (`--max-csv-gb`).
+const MAX_CSV_GB: f64 = 10.0;
 
 fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     if !(a.t_end > 0.0 && a.t_end.is_finite()) {
@@ -247,15 +255,6 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     }
     if a.max_steps == 0 {
         return Err("--max-steps must be at least 1".into());
-    }
-    let samples = integrate::Trajectory::points(a.dt_out, a.t_end);
-    if samples > MAX_SAMPLES {
-        return Err(format!(
-            "--dt-out {} over --t-end {} makes {:.3e} samples; at most {MAX_SAMPLES} are kept (raise --dt-out)",
-            a.dt_out,
-            a.t_end,
-            a.t_end / a.dt_out
-        ));
     }
     let n = model.nq();
     let pnames: Vec<String> = model.parameters.iter().map(|p| p.name.clone()).collect();
@@ -325,8 +324,26 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             .map_err(RhsError)
     };
 
-    // Samples on the output grid, from the dense output.
-    let mut traj = integrate::Trajectory::new(&x0, a.dt_out, a.t_end);
+    // Samples on the output grid, from the dense output, streamed to the
+    // CSV as they come.
+    let dir = a
+        .out
+        .as_ref()
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("sinew-out").join(&model.name));
+    std::fs::create_dir_all(&dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
+    let path = dir.join("trajectory.csv");
+    let speed_names: Vec<String> = qnames.iter().map(|q| format!("{q}_dot")).collect();
+    let mut names: Vec<&str> = qnames.iter().map(String::as_str).collect();
+    names.extend(speed_names.iter().map(String::as_str));
+    names.extend(model.states.iter().map(|z| z.name.as_str()));
+    let mut extra_names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
+    extra_names.push("energy");
+    check_output_size(a, &dir, names.len() + extra_names.len() + 1)?;
+    let mut rec =
+        super::record::Recorder::new(&path, &names, &extra_names, &fns, &c, &inputs, program.ny)?;
+    let mut traj = integrate::Grid::new(x0.len(), a.dt_out, a.t_end);
+    traj.start(&x0, &mut rec);
     let mut events = 0usize;
     let started = Instant::now();
     let mut progress = Progress::new(a.t_end, started);
@@ -351,11 +368,11 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                         Some(te) => {
                             let mut xe = vec![0.0; x1.len()];
                             step.eval(te, &mut xe);
-                            traj.sample_until(step, te);
+                            traj.sample_until(step, te, &mut rec);
                             event = Some((te, xe, step.h));
                             integrate::Flow::Stop
                         }
-                        None => traj.sample(step),
+                        None => traj.sample(step, &mut rec),
                     }
                 };
                 let mut left = opts.clone();
@@ -398,7 +415,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             }
             integrate::rk4(rhs, 0.0, &x0, a.t_end, h, |t, x| {
                 progress.update(t);
-                traj.record(t, x);
+                traj.record(t, x, &mut rec)
             })
         }
         "bdf" => bdf(
@@ -407,6 +424,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             &x0,
             a,
             &mut traj,
+            &mut rec,
             &mut progress,
         ),
         other => {
@@ -431,51 +449,24 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let wall = started.elapsed();
     progress.finish();
 
-    // Outputs and energy at every sample.
-    let mut y = vec![0.0; program.ny];
-    let mut outputs: Vec<Vec<f64>> = Vec::with_capacity(traj.len());
-    let mut energy: Vec<f64> = Vec::with_capacity(traj.len());
-    let mut u = u0.clone();
-    for (t, x) in traj.t.iter().zip(&traj.x) {
-        inputs.at(*t, &mut u);
-        let mut fns = fns.borrow_mut();
-        fns.outputs(x, &u, &c, &mut y)
-            .map_err(|_| format!("an output is not finite at t = {t}"))?;
-        let e = fns
-            .energy(x, &c)
-            .map_err(|_| format!("the energy is not finite at t = {t}"))?;
-        outputs.push(y.clone());
-        energy.push(e);
+    if let Some(e) = rec.error.take() {
+        return Err(e);
     }
-    let drift = integrate::energy_drift(&energy);
-
-    let dir = a
-        .out
-        .as_ref()
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("sinew-out").join(&model.name));
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let path = dir.join("trajectory.csv");
-    let speed_names: Vec<String> = qnames.iter().map(|q| format!("{q}_dot")).collect();
-    let mut names: Vec<&str> = qnames.iter().map(String::as_str).collect();
-    names.extend(speed_names.iter().map(String::as_str));
-    names.extend(model.states.iter().map(|z| z.name.as_str()));
-    let mut extra_names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
-    extra_names.push("energy");
-    let mut csv = Vec::new();
-    traj.write_csv(&mut csv, &names, &extra_names, |k| {
-        let mut v = outputs[k].clone();
-        v.push(energy[k]);
-        v
-    })
-    .map_err(|e| format!("{}: {e}", path.display()))?;
-    super::atomic_write(&path, &csv)?;
+    if !traj.is_complete() {
+        return Err(format!(
+            "the run ended at sample {} of {}",
+            traj.taken(),
+            integrate::Grid::points(a.dt_out, a.t_end)
+        ));
+    }
+    let drift = rec.drift();
+    let (kept, _) = rec.finish()?;
     let coords: Vec<super::plots::Curve<'_>> = qnames
         .iter()
         .enumerate()
         .map(|(i, name)| super::plots::Curve {
             name,
-            values: traj.x.iter().map(|x| x[i]).collect(),
+            values: kept.x.iter().map(|x| x[i]).collect(),
         })
         .collect();
     let outs: Vec<super::plots::Curve<'_>> = model
@@ -484,12 +475,12 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         .enumerate()
         .map(|(i, o)| super::plots::Curve {
             name: &o.name,
-            values: outputs.iter().map(|y| y[i]).collect(),
+            values: kept.y.iter().map(|y| y[i]).collect(),
         })
         .collect();
-    let mut plots = super::plots::all(&dir, &traj.t, &coords, &energy, &outs)?;
+    let mut plots = super::plots::all(&dir, &kept.t, &coords, &kept.energy, &outs)?;
     plots.extend(super::picture::draw(
-        &dir, model, &params, &traj.t, &traj.x,
+        &dir, model, &params, &kept.t, &kept.x,
     )?);
     let mut stdout = std::io::stdout().lock();
     let _ = writeln!(
@@ -515,6 +506,56 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         plots.len()
     );
     Ok(())
+}
+
+/// Refuses, before the run, a CSV that would not fit on the output's file
+/// system or is larger than `--max-csv-gb`.
+fn check_output_size(a: &Args, dir: &std::path::Path, columns: usize) -> Result<(), String> {
+    if a.max_csv_gb.is_nan() || a.max_csv_gb <= 0.0 {
+        return Err(format!(
+            "--max-csv-gb must be positive, got {}",
+            a.max_csv_gb
+        ));
+    }
+    let samples = (a.t_end / a.dt_out).round() + 1.0;
+    let bytes = super::record::estimated_bytes(samples, columns);
+    if bytes > a.max_csv_gb * 1e9 {
+        return Err(format!(
+            "--dt-out {:e} over --t-end {:e} makes {} samples, a CSV of about {}, more than --max-csv-gb {} (raise --dt-out or --max-csv-gb)",
+            a.dt_out,
+            a.t_end,
+            if samples.is_finite() {
+                format!("{samples:.3e}")
+            } else {
+                "uncountably many".to_string()
+            },
+            size(bytes),
+            a.max_csv_gb
+        ));
+    }
+    if let Some(free) = super::record::free_bytes(dir)
+        && bytes > free
+    {
+        return Err(format!(
+            "--dt-out {:e} over --t-end {:e} makes a CSV of about {}, more than the {} free in {} (raise --dt-out)",
+            a.dt_out,
+            a.t_end,
+            size(bytes),
+            size(free),
+            dir.display()
+        ));
+    }
+    Ok(())
+}
+
+/// A byte count for a message: "3.2 GB", "1.7e11 GB".
+fn size(bytes: f64) -> String {
+    let gb = bytes / 1e9;
+    if gb < 1e5 {
+        format!("{gb:.1} GB")
+    } else {
+        format!("{gb:.1e} GB")
+    }
 }
 
 /// A failed rhs, by the generated code's return code.
@@ -671,7 +712,8 @@ fn bdf(
     jacobian: Option<&mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>>,
     x0: &[f64],
     a: &Args,
-    traj: &mut integrate::Trajectory,
+    traj: &mut integrate::Grid,
+    rec: &mut super::record::Recorder<'_>,
     progress: &mut Progress,
 ) -> Result<integrate::Stats, IntegrateError<RhsError>> {
     let opts = Options {
@@ -683,10 +725,12 @@ fn bdf(
     let mut prev: Option<(f64, Vec<f64>)> = None;
     let observe = |t: f64, x: &[f64]| {
         progress.update(t);
-        if let Some((t0, x_0)) = &prev {
-            traj.sample_linear(*t0, x_0, t, x);
-        }
+        let flow = match &prev {
+            Some((t0, x_0)) => traj.sample_linear(*t0, x_0, t, x, rec),
+            None => integrate::Flow::Continue,
+        };
         prev = Some((t, x.to_vec()));
+        flow
     };
     match jacobian {
         Some(jac) => {
@@ -702,7 +746,8 @@ fn bdf(
     _jacobian: Option<&mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>>,
     _x0: &[f64],
     _a: &Args,
-    _traj: &mut integrate::Trajectory,
+    _traj: &mut integrate::Grid,
+    _rec: &mut super::record::Recorder<'_>,
     _progress: &mut Progress,
 ) -> Result<integrate::Stats, IntegrateError<RhsError>> {
     Err(IntegrateError::InvalidInput(

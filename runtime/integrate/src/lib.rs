@@ -26,7 +26,9 @@ pub use dop853::{dop853, dop853_fixed};
 pub use dopri5::{dopri5, dopri5_tableau};
 pub use options::{Flow, IntegrateError, Options, State, Stats};
 pub use rk4::rk4;
-pub use trajectory::{Trajectory, energy_drift};
+pub use trajectory::{
+    Drift, Grid, Samples, Trajectory, energy_drift, write_csv_header, write_csv_row,
+};
 
 #[cfg(test)]
 mod tests {
