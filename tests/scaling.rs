@@ -88,21 +88,26 @@ fn recursive_chains_stay_within_their_operation_bounds() {
 #[test]
 fn big_models_have_bounded_generated_code() {
     use sinew_codegen::optimize::{DerivativeStatus, Program};
-    for (name, src, bound) in [
+    // (model, bound on the C's bytes, bound on the arena's peak heap):
+    // about 30 % over what they measure (README, "Big models").
+    for (name, src, bound, arena_bound) in [
         (
             "planar 20",
             sinew_codegen::samples::n_link_chain(20),
             230_000,
+            2_500_000,
         ),
         (
             "spatial 20",
             sinew_codegen::samples::spatial_chain(20),
             580_000,
+            9_400_000,
         ),
         (
             "planar 30",
             sinew_codegen::samples::n_link_chain(30),
             460_000,
+            4_400_000,
         ),
     ] {
         let m = sinew_codegen::parse_model(&src, "chain.rs").unwrap();
@@ -114,7 +119,16 @@ fn big_models_have_bounded_generated_code() {
         );
         let (h, c) = sinew_codegen::emit::c::emit(&p);
         let size = h.len() + c.len();
-        println!("{name}: {} nodes, generated C {size} bytes", p.nodes);
+        println!(
+            "{name}: {} nodes, arena {} bytes, generated C {size} bytes",
+            p.nodes, p.arena_bytes
+        );
         assert!(size <= bound, "{name}: {size} bytes of C, over {bound}");
+        assert!(
+            p.arena_bytes >= p.nodes * 16 && p.arena_bytes <= arena_bound,
+            "{name}: arena {} bytes for {} nodes, bound {arena_bound}",
+            p.arena_bytes,
+            p.nodes
+        );
     }
 }

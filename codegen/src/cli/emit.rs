@@ -51,6 +51,11 @@ pub fn run(
         }
         println!("wrote {}", path.display());
     }
+    println!(
+        "arena: {} nodes, {:.1} MB",
+        program.nodes,
+        program.arena_bytes as f64 / 1e6
+    );
     if program.derivatives != DerivativeStatus::Generated {
         println!("derivatives {}", program.derivatives.describe());
     }

@@ -214,6 +214,38 @@ impl Arena {
         self.nodes.is_empty()
     }
 
+    /// The heap the arena holds, in bytes, from its tables' capacities: the
+    /// nodes, their dependency masks, the interning map (which keeps its own
+    /// copy of each node, operand lists included) and the derivative memo.
+    /// Hash tables count one control byte a bucket, as hashbrown's do.
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let operands: usize = self
+            .nodes
+            .iter()
+            .map(|n| match n {
+                Node::Add(xs) | Node::Mul(xs) => xs.len() * size_of::<ExprId>(),
+                _ => 0,
+            })
+            .sum();
+        let names: usize = [
+            &self.param_names,
+            &self.coord_names,
+            &self.state_names,
+            &self.input_names,
+        ]
+        .iter()
+        .flat_map(|v| v.iter())
+        .map(|s| s.capacity() + size_of::<String>())
+        .sum();
+        self.nodes.capacity() * size_of::<Node>()
+            + self.deps.capacity() * size_of::<Deps>()
+            + self.map.capacity() * (size_of::<(Node, ExprId)>() + 1)
+            + self.diff_memo.capacity() * (size_of::<((ExprId, Symbol), ExprId)>() + 1)
+            + 2 * operands
+            + names
+    }
+
     pub fn node(&self, e: ExprId) -> &Node {
         &self.nodes[e.index()]
     }

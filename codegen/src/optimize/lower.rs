@@ -233,6 +233,7 @@ pub(super) fn build(model: &Model, derivatives: super::Derivatives) -> Program {
     Program {
         derivatives: status,
         nodes: arena.len(),
+        arena_bytes: arena.heap_bytes(),
         constraints,
         trig: crate::trig::Trig::default(),
         formulation: model.formulation.name(),

@@ -243,6 +243,9 @@ pub struct Program {
     /// DAG nodes after optimization: the model's, the factored sums' and
     /// the derivatives' (a measure of what building the program cost).
     pub nodes: usize,
+    /// The heap of the arena behind those nodes ([`crate::expr::Arena::heap_bytes`]) at
+    /// its largest, the end of the build: the derivation's peak memory.
+    pub arena_bytes: usize,
     /// Whether the derivative functions are in `functions`, and why not.
     pub derivatives: DerivativeStatus,
 }
