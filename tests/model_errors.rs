@@ -295,6 +295,11 @@ fn model_names_that_cannot_name_generated_code_are_refused() {
         ("fn r#match() {\n}\n", "raw identifier"),
         ("fn __model() {\n}\n", "underscore"),
         ("fn self_() {\n}\n", "`Self`"),
+        // Regression: `fn result()` made `pub struct Result;` whose own
+        // methods return `Result<…>` (E0107).
+        ("fn result() {\n}\n", "`Result`"),
+        ("fn ok() {\n}\n", "`Ok`"),
+        ("fn to_string() {\n}\n", "`ToString`"),
     ] {
         let h = match parse_model(src, "m.rs") {
             Ok(_) => panic!("expected an error for {src}"),

@@ -110,8 +110,71 @@ fn bad_model_name(name: &str) -> Option<String> {
             "model name `{name}` would name the Rust type `Self`, a keyword; choose another name"
         ));
     }
+    let camel: String = parts
+        .iter()
+        .map(|p| {
+            let mut c = p.chars();
+            c.next()
+                .map(|f| f.to_uppercase().chain(c).collect::<String>())
+                .unwrap_or_default()
+        })
+        .collect();
+    if PRELUDE.contains(&camel.as_str()) {
+        return Some(format!(
+            "model name `{name}` would name the Rust type `{camel}`, which shadows the prelude's `{camel}` where the generated code is included (and the generated code itself uses `Result`, `Ok` and `Err`); choose another name"
+        ));
+    }
     None
 }
+
+/// The names Rust's prelude (2021/2024) brings into every module: a model
+/// type named like one would shadow it in the module that includes the
+/// generated code, and would break the generated code itself for `Result`,
+/// `Ok` and `Err`.
+const PRELUDE: &[&str] = &[
+    "AsMut",
+    "AsRef",
+    "Box",
+    "Clone",
+    "Copy",
+    "Debug",
+    "Default",
+    "DoubleEndedIterator",
+    "Drop",
+    "Eq",
+    "Err",
+    "ExactSizeIterator",
+    "Extend",
+    "Fn",
+    "FnMut",
+    "FnOnce",
+    "From",
+    "FromIterator",
+    "Future",
+    "Hash",
+    "Into",
+    "IntoFuture",
+    "IntoIterator",
+    "Iterator",
+    "None",
+    "Ok",
+    "Option",
+    "Ord",
+    "PartialEq",
+    "PartialOrd",
+    "Result",
+    "Send",
+    "Sized",
+    "Some",
+    "String",
+    "Sync",
+    "ToOwned",
+    "ToString",
+    "TryFrom",
+    "TryInto",
+    "Unpin",
+    "Vec",
+];
 
 pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> R<Model> {
     if let Some(msg) = bad_model_name(&func.sig.ident.to_string()) {
