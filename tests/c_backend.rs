@@ -147,6 +147,7 @@ fn check(name: &str, src: &str) {
     assert_eq!(c99, cxx, "{name}: C and C++ builds disagree");
     if clang_available() {
         let cl = build_and_run("clang", &["-std=c99", "-Wpedantic"], &dir, model, "clang");
+        assert_eq!(cl.len(), c99.len(), "{name}: clang output length");
         for (a, b) in cl.iter().zip(&c99) {
             assert!((a - b).abs() <= 1e-14 * b.abs().max(1.0));
         }
@@ -327,6 +328,7 @@ fn libm_trig_leaves_the_kernel_out_of_the_c() {
         "sphere_muscle",
         "kernel",
     );
+    assert_eq!(libm.len(), kernel.len());
     for (a, b) in libm.iter().zip(&kernel) {
         assert!((a - b).abs() <= 1e-14 * b.abs().max(1.0), "{a} vs {b}");
     }
@@ -444,6 +446,7 @@ fn the_c_equals_the_tape_bit_for_bit_without_contraction_and_to_1e_12_with_it() 
             model,
             "fused",
         );
+        assert_eq!(fused.len(), want.len(), "{name}: fused output length");
         for (a, b) in fused.iter().zip(&want) {
             assert!(
                 (a - b).abs() <= 1e-12 * b.abs().max(1.0),

@@ -382,14 +382,26 @@ fn trajectory(dir: &std::path::Path) -> Vec<Vec<f64>> {
 }
 
 #[test]
-fn the_c_backend_agrees_with_the_tape_to_1e_12() {
+fn the_c_backend_equals_the_tape_bit_for_bit() {
+    // The backend compiles with -ffp-contract=off, so gcc and clang both
+    // compute what the tape computes, bit for bit: the CSVs (shortest
+    // round-trip text of every f64) are identical byte for byte.
+    let mut compilers = vec!["cc"];
+    if std::env::var_os("SINEW_NO_CLANG").is_some() {
+        eprintln!("warning: SINEW_NO_CLANG is set: the C backend is not checked with clang");
+    } else {
+        compilers.push("clang");
+    }
     for model in ["sphere_muscle", "double_pendulum", "kitchen_sink"] {
         let path = format!("examples/models/{model}.rs");
         let mut runs = Vec::new();
-        for backend in ["tape", "c"] {
-            let dir = temp_dir(&format!("{model}-{backend}"));
-            let (code, out, err) = sinew(
-                &[
+        for (backend, cc) in [("tape", "cc")]
+            .into_iter()
+            .chain(compilers.iter().map(|cc| ("c", *cc)))
+        {
+            let dir = temp_dir(&format!("{model}-{backend}-{cc}"));
+            let out = Command::new(env!("CARGO_BIN_EXE_sinew"))
+                .args([
                     "simulate",
                     &path,
                     "--t-end",
@@ -398,20 +410,25 @@ fn the_c_backend_agrees_with_the_tape_to_1e_12() {
                     backend,
                     "--out",
                     dir.to_str().unwrap(),
-                ],
-                "",
-            );
-            assert_eq!(code, 0, "{model} {backend}: {err}");
-            assert!(out.contains("rhs evaluations"), "{out}");
-            runs.push(trajectory(&dir));
+                ])
+                .current_dir(support::root())
+                .env("CC", cc)
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "{model} {backend} {cc}: {err}");
+            let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+            runs.push((format!("{backend} ({cc})"), csv));
             let _ = std::fs::remove_dir_all(dir);
         }
-        assert_eq!(runs[0].len(), runs[1].len());
-        for (a, b) in runs[0].iter().zip(&runs[1]) {
-            for (x, y) in a.iter().zip(b) {
-                assert!(
-                    (x - y).abs() <= 1e-12 * y.abs().max(1.0),
-                    "{model}: {x} vs {y}"
+        let (tape_name, tape) = &runs[0];
+        assert!(tape.lines().count() > 100);
+        for (name, csv) in &runs[1..] {
+            assert_eq!(tape.lines().count(), csv.lines().count(), "{model}: {name}");
+            for (k, (a, b)) in tape.lines().zip(csv.lines()).enumerate() {
+                assert_eq!(
+                    a, b,
+                    "{model}: line {k} differs between {tape_name} and {name}"
                 );
             }
         }
@@ -1031,4 +1048,63 @@ mod eval_fuzz {
             prop_assert_eq!(code, i32::from(failed));
         }
     }
+}
+
+/// A wrapping point on the surface at the default parameters but not at all
+/// of them (A = l·N.x on a sphere of radius R: only where l = R) becomes a
+/// constraint checked whenever the model is evaluated; a point on it by
+/// construction (R·N.y) adds none.
+#[test]
+fn a_point_on_the_surface_only_at_the_defaults_is_checked_at_run_time() {
+    let src = "fn on_surface() {
+    let q = coordinate(0.1, 0.0);
+    let R = parameter(1.0);
+    let l = parameter(1.0);
+    let N = ReferenceFrame::inertial();
+    let O = Point::fixed();
+    let B = N.orient_axis(N.z, q);
+    particle(O.locate(B.x), 1.0);
+    let s = WrappingSphere::new(R, O);
+    let A = O.locate(l * N.x);
+    let P = O.locate(R * N.y);
+    output(\"L\", s.geodesic_length(A, P));
+}
+";
+    let model = sinew_codegen::parse_model(src, "on_surface.rs").unwrap();
+    let surface: Vec<&str> = model
+        .constraints
+        .iter()
+        .map(|c| c.description.as_str())
+        .filter(|d| d.contains("surface"))
+        .collect();
+    assert_eq!(
+        surface,
+        ["point `A` of the WrappingSphere must lie on the surface"]
+    );
+
+    let dir = temp_dir("on-surface");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("on_surface.rs");
+    std::fs::write(&file, src).unwrap();
+    let f = file.to_str().unwrap();
+    let (code, out, _) = sinew(
+        &["eval", f],
+        "{\"q\":[0.1],\"qd\":[0],\"params\":{\"l\":2}}\n\
+         {\"q\":[0.1],\"qd\":[0],\"params\":{\"l\":2,\"R\":2}}\n",
+    );
+    assert_eq!(code, 1);
+    let lines: Vec<&str> = out.lines().collect();
+    assert!(lines[0].contains("must lie on the surface"), "{out}");
+    assert!(lines[1].contains("\"L\":3.14159265358979"), "{out}");
+    let o = dir.join("out");
+    let (code, _, err) = sinew(
+        &["simulate", f, "--set", "l=2", "--out", o.to_str().unwrap()],
+        "",
+    );
+    assert_eq!(code, 1);
+    assert!(
+        err.starts_with("sinew: error: at the initial state: constraint violated: point `A`"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(dir);
 }

@@ -652,3 +652,47 @@ fn the_derivatives_agree_between_generated_rust_c_and_the_tape() {
         },
     );
 }
+
+/// `piecewise(x >= y, a, b)` takes `a` at x = y, and `<=` likewise: the DAG
+/// and the tape (so the generated code, which the tape equals) agree on
+/// each comparison at, above and below the switch.
+/// Regression: `>=` and `<=` selected as `>` and `<`.
+#[test]
+fn piecewise_non_strict_conditions_take_the_true_branch_at_equality() {
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    use sinew_codegen::optimize::{Kind, Program};
+    let src = "fn switches() {
+    let q = coordinate(0.0, 0.0);
+    let y = parameter(0.5);
+    particle(Point::fixed().locate(q * ReferenceFrame::inertial().x), 1.0);
+    output(\"ge\", piecewise(q >= y, 1.0, 2.0));
+    output(\"le\", piecewise(q <= y, 1.0, 2.0));
+    output(\"gt\", piecewise(q > y, 1.0, 2.0));
+    output(\"lt\", piecewise(q < y, 1.0, 2.0));
+}
+";
+    let model = sinew_codegen::parse_model(src, "switches.rs").unwrap();
+    let program = Program::build(&model);
+    let tape = Tape::new(&program);
+    let mut regs = Registers::default();
+    let p = [0.5];
+    let mut c = vec![0.0; program.nc];
+    tape.run(Kind::Prepare, &[], &[], &[], &p, &mut c, &mut regs)
+        .unwrap();
+    for (q, want) in [
+        (0.5, [1.0, 1.0, 2.0, 2.0]),
+        (0.7, [1.0, 2.0, 1.0, 2.0]),
+        (0.3, [2.0, 1.0, 2.0, 1.0]),
+    ] {
+        let dag = model
+            .evaluator()
+            .evaluate_with(&p, &[q], &[0.0], &[], &[])
+            .unwrap()
+            .outputs;
+        assert_eq!(dag, want, "DAG at q = {q}");
+        let mut y = [0.0; 4];
+        tape.run_state(Kind::Outputs, &[q, 0.0], &[], &c, &p, &mut y, &mut regs)
+            .unwrap();
+        assert_eq!(y, want, "tape at q = {q}");
+    }
+}

@@ -162,6 +162,19 @@ fn rigid_body_3d_matches_sympy() {
     check("rigid_body_3d");
 }
 
+#[test]
+fn kitchen_sink_matches_sympy() {
+    // Every scalar function of the language (piecewise, atan2, exp, ln, abs,
+    // tan, asin, acos, powf, …), body-fixed ZXZ angles, a damper and a force.
+    check("kitchen_sink");
+}
+
+#[test]
+fn spring_matches_sympy() {
+    // Explicit energies, no parameters and no outputs.
+    check("spring");
+}
+
 /// A model whose outputs are a geodesic's length and end vectors between two
 /// fixed points, written with literal numbers.
 fn geodesic_model(surface: &str, p1: &[f64], p2: &[f64]) -> sinew_codegen::Model {
@@ -210,6 +223,7 @@ fn geodesic_lengths_and_end_vectors_match_sympy() {
                 .chain(nums(&rec["v1"]))
                 .chain(nums(&rec["v2"]))
                 .collect();
+            assert_eq!(e.outputs.len(), want.len(), "{kind} {k}: outputs");
             for (i, (a, b)) in e.outputs.iter().zip(&want).enumerate() {
                 // The inputs are the fixture's points rounded to f64: 1e-12.
                 assert!(

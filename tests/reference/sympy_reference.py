@@ -1,22 +1,30 @@
 """Reference data for sinew, generated independently with SymPy.
 
-Produces five JSON files next to this script:
+Produces seven JSON files next to this script:
 
     sphere_muscle.json     particle on a sphere, muscle wrapping over a spherical bone
     double_pendulum.json   two rigid links, gravity, linear spring muscle, dampers
     cylinder_muscle.json   particle on a cylinder, muscle wrapping over the cylinder
     rigid_body_3d.json     rigid body on a fixed point, body-fixed XYZ angles,
                            full inertia tensor, gravity, springs, force, damper
+    kitchen_sink.json      examples/models/kitchen_sink.rs: a point on a frame
+                           with body-fixed ZXZ angles; V uses piecewise,
+                           atan2, exp, ln, abs, tan, asin, acos, atan, powf
+                           and sqrt; a damper and a force
+    spring.json            examples/models/spring.rs: explicit energies, no
+                           parameters, no outputs
     geodesic_end_vectors.json
                            plain-number values of WrappingSphere /
                            WrappingCylinder geodesic_length and
                            geodesic_end_vectors (no coordinates)
 
-Each model file holds 200 deterministic random points (random.Random(20261212 + i)
-for the i-th model, i = 0, 1, 2, 3) with
+Each model file holds 200 deterministic random points, drawn from
+random.Random(20261212 + i) with i = 0, 1, 2, 3 for sphere_muscle,
+double_pendulum, cylinder_muscle, rigid_body_3d, 4 for the geodesic file and
+5, 6 for kitchen_sink, spring (added later; the older files are unchanged), with
 the mass matrix M and forcing f of sympy.physics.mechanics.LagrangesMethod
 (SymPy convention M*qdd = f), qdd = M^-1 f, kinetic energy T, potential
-energy V, and named scalar outputs (muscle lengths).  Equations are derived
+energy V, and named scalar outputs (muscle lengths, a height, a speed).  Equations are derived
 without simplify(); all expressions are evaluated with mpmath at 40 digits
 and then rounded to Python floats (written with repr, i.e. full precision).
 "sympy_derive_seconds" is the wall time of form_lagranges_equations +
@@ -43,6 +51,34 @@ Notes
   about N.x by q1, then about the intermediate y by q2, then about the next
   z by q3 (checked: the DCM equals that of three chained orient_axis calls).
   Loads: F*N.y at E = O + a*B.x and the torque -c*B.ang_vel_in(N) on B.
+* kitchen_sink: B.orient_body_fixed(N, (q, s/10, 0), 'ZXZ'), i.e. rotate
+  about N.z by q, then about the new x by s/10, then the new z by 0 (as
+  sinew's orient_body_fixed: chained orient_axis about the current frame's
+  axes).  P = O + s*B.x + B.y/5 (mass m), C = P + w/|w|/10 with w =
+  (w_x, w_y, w_z) in N (mass m/3; the vector parameter w becomes the
+  parameters w_x, w_y, w_z).  V is the sum of the four potential_energy
+  terms; sinew's ln is the natural log, atan2(y, x) takes y first,
+  piecewise(c > 0, a, b) is Piecewise((a, c > 0), (b, True)), powf(1.5) is
+  **(3/2).  linear_damper(0.05, d), d = |P - O|, is the force
+  -0.05*d'*(P - O)/d at P (generalized force -c*d'*dd/dq_i); force(P, ...)
+  is 0.1*N.z at P.  Outputs: height = (P - O).N.z, speed = |v_P in N|.
+  Decimal literals are written as exact Rationals (sinew reads them as the
+  nearest f64; the difference is ~1e-17 relative).  The coordinates are
+  real dynamicsymbols, so that d/ds Abs(s - 1/5) is sign(s - 1/5); SymPy
+  leaves a factor Derivative(s(t), s(t)) in it, which is evaluated (to 1)
+  after the derivation.  States: q in (-3, 3) (tan(0.3 q) is far from its
+  poles at |q| = 5.24), s in (-1, 1.5) (sqrt(2 + s) real); asin(sin(q)/2)
+  and acos(cos(s)/2) are always in range and atan2(s, 1 + q**2) never
+  meets its branch cut.  Points with |s - 0.2| <= 0.02 are redrawn: abs
+  has its kink there (f jumps by 0.02) and the piecewise switches branch.
+  The fixture was checked once against a hand-written derivation (explicit
+  rotation matrices, T = (4m/3)|P'|**2/2, Lagrange's equations by diff):
+  identical to all digits.  Near s = 0 the mass matrix is ill-conditioned
+  (cond up to ~6e4: P's velocities along q and s are nearly parallel), so
+  qdd there carries more rounding than M and f.
+* spring: LagrangesMethod on the explicit Lagrangian x'**2/2 - 2*x**2 (the
+  model writes its energies, not a particle); "params" and "outputs" are
+  empty objects.
 * geodesic_end_vectors.json (random.Random(20261212 + 4)): {"sphere": [...],
   "cylinder": [...]}, 20 records each, vectors as [x, y, z] in N, every
   value computed exactly in SymPy and evaluated at 40 digits.
@@ -306,6 +342,98 @@ def rigid_body_3d():
     )
 
 
+def kitchen_sink():
+    """examples/models/kitchen_sink.rs, written out again in SymPy."""
+    # real=True: Abs(s - 1/5) then differentiates to sign(s - 1/5) instead of
+    # the re/im form SymPy uses for complex arguments.
+    q, s = dynamicsymbols("q s", real=True)
+    names = ["m", "k", "w_x", "w_y", "w_z"]
+    defaults = [1.5, 4.0, 0.2, 0.1, 1.0]
+    m, k, w_x, w_y, w_z = syms = sp.symbols(names)
+    R = sp.Rational
+
+    N = ReferenceFrame("N")
+    B = ReferenceFrame("B")
+    # Rotate about N.z by q, then about the new x by s/10, then the new z by 0.
+    B.orient_body_fixed(N, (q, s / 10, 0), "ZXZ")
+
+    O = Point("O")
+    O.set_vel(N, 0)
+    P = O.locatenew("P", s * B.x + R(1, 5) * B.y)
+    axis = w_x * N.x + w_y * N.y + w_z * N.z
+    C = P.locatenew("C", R(1, 10) * axis.normalize())
+    for pt in (P, C):
+        pt.set_vel(N, pt.pos_from(O).dt(N))
+
+    part_p = Particle("part_p", P, m)
+    part_c = Particle("part_c", C, m / 3)
+    T = part_p.kinetic_energy(N) + part_c.kinetic_energy(N)
+
+    r_OP = P.pos_from(O)
+    d = mag(r_OP)
+    V = (
+        k / 2 * (d - R(2, 5)) ** 2
+        + R(1, 10) * sp.exp(-s ** 2)
+        + R(1, 20) * sp.atan(q)
+        + R(1, 100) * sp.Abs(s - R(1, 5))
+        + R(1, 50) * sp.tan(R(3, 10) * q)
+        + R(1, 100) * sp.log(2 + sp.sin(q))
+        + R(1, 100) * sp.atan2(s, 1 + q ** 2)
+        + R(1, 100) * sp.Piecewise(((s - R(1, 5)) ** 2, s - R(1, 5) > 0), (0, True))
+        + R(1, 1000) * (1 + s ** 2) ** R(3, 2)
+        + R(1, 1000) * sp.asin(sp.sin(q) / 2)
+        + R(1, 1000) * sp.acos(sp.cos(s) / 2)
+        + R(1, 1000) * sp.sqrt(2 + s)
+    )
+    lag = T - V
+
+    # linear_damper(0.05, d): the force -c*ddot along O->P, applied at P
+    # (O is fixed); force(P, 0.1*N.z).
+    c = R(1, 20)
+    forcelist = [
+        (P, -c * d.diff(t) * r_OP / d),
+        (P, R(1, 10) * N.z),
+    ]
+    M, f, secs = derive(lag, [q, s], forcelist=forcelist, frame=N)
+    # Abs._eval_derivative leaves the factor Derivative(s(t), s(t)) (= 1)
+    # unevaluated in d/ds Abs(s - 1/5); evaluate those (and only those:
+    # the speeds Derivative(., t) stay).
+    def not_time(e):
+        return isinstance(e, sp.Derivative) and any(v != t for v in e.variables)
+
+    f = f.applyfunc(lambda e: e.replace(not_time, lambda e: e.doit()))
+
+    def valid(v):
+        # Keep away from s = 0.2, where abs(s - 0.2) has its kink (f jumps)
+        # and the piecewise switches branch.
+        return abs(v["s"] - mpmath.mpf(1) / 5) > 0.02
+
+    return dict(
+        model="kitchen_sink", coords=[q, s], coord_names=["q", "s"],
+        params=syms, param_names=names, defaults=defaults,
+        M=M, f=f, T=T, V=V,
+        outputs={"height": r_OP.dot(N.z), "speed": mag(P.vel(N))},
+        q_ranges=[(-3.0, 3.0), (-1.0, 1.5)], qd_ranges=[(-2.0, 2.0)] * 2,
+        valid=valid, seconds=secs,
+    )
+
+
+def spring():
+    """examples/models/spring.rs: explicit energies, no parameters/outputs."""
+    x = dynamicsymbols("x")
+    xd = dynamicsymbols("x", 1)
+    T = xd ** 2 / 2
+    V = 2 * x ** 2
+    M, f, secs = derive(T - V, [x])
+    return dict(
+        model="spring", coords=[x], coord_names=["x"],
+        params=[], param_names=[], defaults=[],
+        M=M, f=f, T=T, V=V, outputs={},
+        q_ranges=[(-2.0, 2.0)], qd_ranges=[(-2.0, 2.0)],
+        valid=lambda v: True, seconds=secs,
+    )
+
+
 # --------------------------------------------------------------------------
 # Numerical evaluation
 # --------------------------------------------------------------------------
@@ -504,11 +632,21 @@ def write_geodesic_file(seed):
 
 def main():
     mpmath.mp.dps = DPS
-    builders = (sphere_muscle, double_pendulum, cylinder_muscle, rigid_body_3d)
-    for index, builder in enumerate(builders):
+    # (builder, seed offset).  The offsets 0-3 and 4 (geodesic file) predate
+    # kitchen_sink and spring, which take 5 and 6, so the older fixtures are
+    # unchanged.
+    builders = (
+        (sphere_muscle, 0),
+        (double_pendulum, 1),
+        (cylinder_muscle, 2),
+        (rigid_body_3d, 3),
+        (kitchen_sink, 5),
+        (spring, 6),
+    )
+    for builder, offset in builders:
         # One independent, fixed stream per model so each file is reproducible
         # on its own.
-        seed = SEED + index
+        seed = SEED + offset
         rng = random.Random(seed)
         model = builder()
         print(f"{model['model']}: LagrangesMethod derivation took "
@@ -529,8 +667,7 @@ def main():
             json.dump(data, fh, indent=1)
             fh.write("\n")
         print(f"  wrote {path} ({len(points)} points, {redraws} redraws)")
-    write_geodesic_file(SEED + len(builders))
-
+    write_geodesic_file(SEED + 4)
 
 if __name__ == "__main__":
     main()

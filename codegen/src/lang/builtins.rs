@@ -263,7 +263,15 @@ impl Interp<'_> {
                         "`piecewise` needs a `<`, `>`, `<=` or `>=` condition".into(),
                     ));
                 }
-                let (t, f) = (self.scalar(&args[1])?, self.scalar(&args[2])?);
+                let (mut t, mut f) = (self.scalar(&args[1])?, self.scalar(&args[2])?);
+                // The IR selects on `c > 0`; `c ≥ 0` is `!(−c > 0)`, so the
+                // branches swap (at c = 0 the "true" value is taken).
+                // Regression: `>=` and `<=` selected as `>` and `<`.
+                let mut c = c;
+                if kind == CondKind::NonNegative {
+                    c = a(self).neg(c);
+                    std::mem::swap(&mut t, &mut f);
+                }
                 // Each branch guarded where it is not taken: the generated
                 // code computes both, and must not raise FP exceptions.
                 let t = a(self).guard_branch(c, t, true);
