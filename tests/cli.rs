@@ -1108,3 +1108,49 @@ fn a_point_on_the_surface_only_at_the_defaults_is_checked_at_run_time() {
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// A run longer than a second shows a progress bar on a terminal (run
+/// here under a pseudo-terminal by util-linux's `script`), and none when
+/// stderr is not a terminal.
+#[test]
+fn simulate_shows_a_progress_bar_only_on_a_terminal() {
+    let dir = temp_dir("progress");
+    let d = dir.to_str().unwrap();
+    let args = [
+        "simulate",
+        "examples/models/sphere_muscle.rs",
+        "--t-end",
+        "5000",
+        "--dt-out",
+        "1",
+        "--out",
+        d,
+    ];
+    let (code, out, err) = sinew(&args, "");
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("5000 s"), "{out}");
+    assert_eq!(err, "", "no bar when stderr is piped");
+
+    if Command::new("script").arg("--version").output().is_err() {
+        panic!("util-linux `script` is needed to run sinew under a terminal");
+    }
+    let line = std::iter::once(env!("CARGO_BIN_EXE_sinew"))
+        .chain(args)
+        .collect::<Vec<_>>()
+        .join(" ");
+    let pty = Command::new("script")
+        .args(["-qec", &line, "/dev/null"])
+        .current_dir(support::root())
+        .output()
+        .unwrap();
+    assert!(pty.status.success());
+    let screen = String::from_utf8_lossy(&pty.stdout);
+    assert!(screen.contains('█'), "no bar drawn: {screen:?}");
+    assert!(
+        screen
+            .split(['\r', '\n'])
+            .any(|l| l.contains("t = ") && l.contains(" s  ") && !l.contains("..")),
+        "no `t = … s` in the bar: {screen:?}"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -78,10 +78,17 @@ const TOKENS: &[&str] = &[
 
 /// Runs a source through every stage that follows a successful parse.
 fn downstream(src: &str) {
-    static CASES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let Ok(m) = sinew_codegen::lang::parse_model(src, "fuzz.rs") else {
         return;
     };
+    downstream_model(&m, src);
+}
+
+/// [`downstream`] of a model that derived: printing, optimizing, the DAG
+/// against the tape at a few states, the Jacobian against differences,
+/// rendering every file and (every 20th model) compiling the C.
+fn downstream_model(m: &sinew_codegen::Model, src: &str) {
+    static CASES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let mut roots = vec![m.kinetic_energy, m.potential_energy];
     roots.extend(&m.mass_matrix);
     roots.extend(&m.forcing);
@@ -91,9 +98,10 @@ fn downstream(src: &str) {
     let _ = m
         .arena
         .print_shared(&roots, sinew_codegen::expr::Notation::Latex);
-    let p = sinew_codegen::optimize::Program::build(&m);
+    let p = sinew_codegen::optimize::Program::build(m);
+    dag_matches_tape_at_a_few_states(m, &p, src);
     if p.has_derivatives() {
-        let _ = jacobian_matches_differences(&m, &p, src);
+        let _ = jacobian_matches_differences(m, &p, src);
     }
     let files = sinew_codegen::builder::render(&p, true, true, true);
     // Every 20th derived model's C through the strict compiler.
