@@ -26,6 +26,7 @@
 pub mod attribute;
 pub mod builder;
 pub mod emit;
+pub mod equations;
 pub mod error;
 pub mod expr;
 pub mod lagrange;

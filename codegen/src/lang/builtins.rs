@@ -313,7 +313,7 @@ impl Interp<'_> {
                 self.arity(name, args, &[2], "(point, mass)", span)?;
                 let p = self.point(&args[0])?;
                 let m = self.scalar(&args[1])?;
-                self.particles.push((p, m, span));
+                self.sys.particles.push((p, m, span));
                 Value::Unit
             }
             "rigid_body" => {
@@ -338,7 +338,7 @@ impl Interp<'_> {
                 } else {
                     self.mech.inertia_in(&m, iframe, frame)
                 };
-                self.bodies.push((
+                self.sys.bodies.push((
                     RigidBody {
                         mass,
                         center,
@@ -356,9 +356,9 @@ impl Interp<'_> {
                     self.no_state_or_input(e, args[0].span, "a kinetic energy")?;
                 }
                 if name == "kinetic_energy" {
-                    self.kinetic.push(e)
+                    self.sys.kinetic.push(e)
                 } else {
-                    self.potential.push(e)
+                    self.sys.potential.push(e)
                 }
                 Value::Unit
             }
@@ -371,10 +371,10 @@ impl Interp<'_> {
                     span,
                 )?;
                 let g = self.vector(&args[0])?;
-                if self.gravity.is_some() {
+                if self.sys.gravity.is_some() {
                     return Err(self.err(span, "gravity is already set; give one field".into()));
                 }
-                self.gravity = Some((g, span));
+                self.sys.gravity = Some((g, span));
                 Value::Unit
             }
             "formulation" => {
@@ -399,24 +399,24 @@ impl Interp<'_> {
                         ));
                     }
                 };
-                if self.formulation.is_some() {
+                if self.sys.formulation.is_some() {
                     return Err(self.err(span, "the formulation is already chosen".into()));
                 }
-                self.formulation = Some((f, args[0].span));
+                self.sys.formulation = Some((f, args[0].span));
                 Value::Unit
             }
             "force" => {
                 self.arity(name, args, &[2], "(point, force vector)", span)?;
                 let p = self.point(&args[0])?;
                 let f = self.vector(&args[1])?;
-                self.forces.push((p, f, span));
+                self.sys.forces.push((p, f, span));
                 Value::Unit
             }
             "torque" => {
                 self.arity(name, args, &[2], "(frame, torque vector)", span)?;
                 let f = self.frame(&args[0])?;
                 let t = self.vector(&args[1])?;
-                self.torques.push((f, t, span));
+                self.sys.torques.push((f, t, span));
                 Value::Unit
             }
             "linear_damper" => {
@@ -430,7 +430,7 @@ impl Interp<'_> {
                 let c = self.scalar(&args[0])?;
                 let l = self.scalar(&args[1])?;
                 self.no_state_or_input(l, args[1].span, "a damper's length")?;
-                self.dampers.push((c, l));
+                self.sys.dampers.push((c, l));
                 Value::Unit
             }
             "linear_spring" => {
@@ -445,14 +445,14 @@ impl Interp<'_> {
                 let d2 = ar.powi(d, 2);
                 let h = ar.rational(crate::expr::Rational::HALF);
                 let v = ar.mul(&[h, k, d2]);
-                self.potential.push(v);
+                self.sys.potential.push(v);
                 Value::Unit
             }
             "generalized_force" => {
                 self.arity(name, args, &[2], "(coordinate, force)", span)?;
                 let i = self.coord_index(&args[0])?;
                 let f = self.scalar(&args[1])?;
-                self.direct_forces.push((i, f));
+                self.sys.direct_forces.push((i, f));
                 Value::Unit
             }
             "constraint" => {
@@ -463,7 +463,7 @@ impl Interp<'_> {
                 if !self.mech.arena.is_parameter_only(e) {
                     // State-dependent conditions are still checked at every evaluation.
                 }
-                self.constraints.push(crate::model::Constraint {
+                self.sys.constraints.push(crate::model::Constraint {
                     description: snippet(&args[0].expr),
                     expr: e,
                     kind,
@@ -495,13 +495,13 @@ impl Interp<'_> {
                         self.err(at, format!("output name `{oname}` must be an identifier"))
                     );
                 }
-                if self.outputs.iter().any(|o| o.name == oname) {
+                if self.sys.outputs.iter().any(|o| o.name == oname) {
                     return Err(self.err(at, format!("output `{oname}` is declared twice")));
                 }
                 if self.mech.arena.has_accel(e) {
                     return Err(self.err(at, "an output may not depend on accelerations".into()));
                 }
-                self.outputs.push(Output {
+                self.sys.outputs.push(Output {
                     name: oname,
                     expr: e,
                 });
@@ -543,7 +543,7 @@ impl Interp<'_> {
                     radius: r,
                     center: c,
                 };
-                self.surfaces_made.push(g.clone());
+                self.sys.scene.surfaces.push(g.clone());
                 Value::Geometry(Box::new(Obstacle {
                     geometry: g,
                     side: None,
@@ -565,7 +565,7 @@ impl Interp<'_> {
                     .mech
                     .new_cylinder(r, c, &axis)
                     .map_err(|e| self.err(args[2].span, e.0))?;
-                self.surfaces_made.push(g.clone());
+                self.sys.scene.surfaces.push(g.clone());
                 Value::Geometry(Box::new(Obstacle {
                     geometry: g,
                     side: None,
@@ -604,7 +604,7 @@ impl Interp<'_> {
                     return Err(self.kind_err(&args[0], "a path"));
                 };
                 let f = self.scalar(&args[1])?;
-                self.path_forces.push((path.length, f));
+                self.sys.path_forces.push((path.length, f));
                 Value::Unit
             }
             other if self.is_muscle_function(other) => {
@@ -798,8 +798,8 @@ impl Interp<'_> {
             }
             "magnitude" | "norm" => {
                 self.arity(name, args, &[0], "no arguments", span)?;
-                if let Some(&(_, a, b)) = self.pos_from_log.iter().find(|(w, ..)| *w == v) {
-                    self.measured_segments.push((a, b));
+                if let Some(&(_, a, b)) = self.sys.scene.pos_from.iter().find(|(w, ..)| *w == v) {
+                    self.sys.scene.segments.push((a, b));
                 }
                 Value::Scalar(self.mech.magnitude(&v))
             }
@@ -938,7 +938,7 @@ impl Interp<'_> {
                     .mech
                     .pos_from(p, from)
                     .map_err(|e| self.err(span, e.0))?;
-                self.pos_from_log.push((v.clone(), p, from));
+                self.sys.scene.pos_from.push((v.clone(), p, from));
                 Value::Vector(v)
             }
             "vel" => {
@@ -984,7 +984,7 @@ impl Interp<'_> {
                     self.require_on_surface(r, radius, &what, a.span)?;
                 }
                 if name == "geodesic_length" {
-                    self.measured_arcs.push((g.clone(), p1, p2));
+                    self.sys.scene.arcs.push((g.clone(), p1, p2));
                     Value::Scalar(
                         self.mech
                             .geodesic_length(g, p1, p2)
@@ -1028,7 +1028,7 @@ impl Interp<'_> {
     /// A path made by the model: kept for the picture, or its error here.
     fn made_path(&mut self, path: crate::mechanics::MechResult<Path>, span: Span) -> R<Value> {
         let path = path.map_err(|e| self.err(span, e.0))?;
-        self.paths_made.push(path.clone());
+        self.sys.scene.paths.push(path.clone());
         Ok(Value::Path(Box::new(path)))
     }
 

@@ -8,36 +8,12 @@ use syn::spanned::Spanned;
 
 use super::value::{CondKind, Value};
 use crate::error::Diagnostic;
-use crate::expr::{Evaluator, ExprId, Func, Inputs, Symbol};
-use crate::lagrange::lagranges_equations;
-use crate::mechanics::pathway::{Path, Piece};
-use crate::mechanics::tree::TreeInput;
-use crate::mechanics::wrapping::Geometry;
-use crate::mechanics::{FrameId, Mechanics, PointId, RigidBody, Vector};
-use crate::model::{
-    Constraint, Coordinate, Formulation, Model, ModelInput, Output, Parameter, Scene, SceneSurface,
-    SceneWrap, State,
-};
+use crate::expr::{Evaluator, ExprId, Func, Inputs};
+use crate::mechanics::system::{StateDecl, System};
+use crate::mechanics::{Mechanics, PointId};
+use crate::model::{Constraint, Coordinate, Model, ModelInput, Parameter, State};
 
 pub(super) type MakeDiag<'a> = dyn Fn(Span, String) -> Diagnostic + 'a;
-
-/// Trees with fewer coordinates than this are derived both ways.
-const COMPARE_BELOW: usize = 4;
-
-/// The size of M and f that depends on the state: the nodes the step
-/// functions compute (parameter-only ones go to `prepare`).
-fn equation_cost(a: &crate::expr::Arena, eqs: &crate::lagrange::Equations) -> usize {
-    let roots: Vec<ExprId> = eqs
-        .mass_matrix
-        .iter()
-        .chain(&eqs.forcing)
-        .copied()
-        .collect();
-    a.reachable(&roots)
-        .into_iter()
-        .filter(|&e| !a.is_parameter_only(e))
-        .count()
-}
 
 /// Deepest expression nesting the interpreter follows.
 const MAX_DEPTH: usize = 400;
@@ -48,40 +24,10 @@ pub(super) struct Interp<'a> {
     bindings: HashMap<String, Value>,
     /// Names that declare symbols, to refuse a second declaration.
     declared: HashMap<String, (&'static str, Span)>,
-    pub coordinates: Vec<Coordinate>,
-    /// First-order states, their rates (once given) and declarations.
-    pub states: Vec<State>,
-    pub state_rates: Vec<Option<ExprId>>,
-    state_spans: Vec<Span>,
-    pub inputs: Vec<ModelInput>,
+    /// What the model is made of, as the statements declare it.
+    pub sys: System<Span>,
     /// Musculotendons `actuator` has made act, by name.
     pub muscles: HashMap<String, super::muscles::MuscleInstance>,
-    pub parameters: Vec<Parameter>,
-    pub outputs: Vec<Output>,
-    pub constraints: Vec<Constraint>,
-    pub particles: Vec<(PointId, ExprId, Span)>,
-    pub bodies: Vec<(RigidBody, Span)>,
-    pub kinetic: Vec<ExprId>,
-    pub potential: Vec<ExprId>,
-    /// Where each coordinate was declared (its `coordinate` call).
-    coordinate_spans: Vec<Span>,
-    /// `formulation("…")`: the derivation asked for (`None` for auto).
-    pub formulation: Option<(Option<Formulation>, Span)>,
-    pub gravity: Option<(Vector, Span)>,
-    pub forces: Vec<(PointId, Vector, Span)>,
-    pub torques: Vec<(FrameId, Vector, Span)>,
-    pub dampers: Vec<(ExprId, ExprId)>,
-    pub direct_forces: Vec<(u32, ExprId)>,
-    /// `path_force(path, F)`: (the path's length, its tension).
-    pub path_forces: Vec<(ExprId, ExprId)>,
-    /// Every path made, for the picture.
-    pub paths_made: Vec<Path>,
-    /// For the picture: surfaces made, `pos_from` results (to recognise
-    /// their magnitudes), distances and geodesics measured.
-    pub surfaces_made: Vec<Geometry>,
-    pub pos_from_log: Vec<(Vector, PointId, PointId)>,
-    pub measured_segments: Vec<(PointId, PointId)>,
-    pub measured_arcs: Vec<(Geometry, PointId, PointId)>,
     depth: usize,
     rng: u64,
 }
@@ -185,32 +131,8 @@ pub(super) fn interpret(func: &syn::ItemFn, diag: &MakeDiag<'_>, file: &str) -> 
         diag,
         bindings: HashMap::new(),
         declared: HashMap::new(),
-        coordinates: Vec::new(),
-        states: Vec::new(),
-        state_rates: Vec::new(),
-        state_spans: Vec::new(),
-        inputs: Vec::new(),
+        sys: System::default(),
         muscles: HashMap::new(),
-        parameters: Vec::new(),
-        outputs: Vec::new(),
-        constraints: Vec::new(),
-        particles: Vec::new(),
-        bodies: Vec::new(),
-        kinetic: Vec::new(),
-        coordinate_spans: Vec::new(),
-        formulation: None,
-        potential: Vec::new(),
-        gravity: None,
-        forces: Vec::new(),
-        torques: Vec::new(),
-        dampers: Vec::new(),
-        direct_forces: Vec::new(),
-        path_forces: Vec::new(),
-        paths_made: Vec::new(),
-        surfaces_made: Vec::new(),
-        pos_from_log: Vec::new(),
-        measured_segments: Vec::new(),
-        measured_arcs: Vec::new(),
         depth: 0,
         rng: 0x9E37_79B9_7F4A_7C15,
     };
@@ -437,12 +359,14 @@ impl Interp<'_> {
             )?;
         }
         let q = self.mech.arena.new_coord(name);
-        self.coordinate_spans.push(call.func.span());
-        self.coordinates.push(Coordinate {
-            name: name.to_string(),
-            initial_value: init[0],
-            initial_speed: init[1],
-        });
+        self.sys.coordinates.push((
+            Coordinate {
+                name: name.to_string(),
+                initial_value: init[0],
+                initial_speed: init[1],
+            },
+            call.func.span(),
+        ));
         Ok(Value::Scalar(q))
     }
 
@@ -460,15 +384,8 @@ impl Interp<'_> {
             ));
         }
         let z0 = self.constant(args[0], "the initial value")?;
-        let z = self.mech.arena.new_state(name);
-        self.states.push(State {
-            name: name.to_string(),
-            initial_value: z0,
-        });
-        self.state_spans.push(call.func.span());
-        self.state_rates.push(None);
+        let (z, i) = self.push_state(name, z0, call.func.span());
         if let Some(r) = args.get(1) {
-            let i = self.states.len() - 1;
             let rate = self.expr(r)?;
             let Value::Scalar(rate) = rate else {
                 return Err(self.err(
@@ -481,22 +398,35 @@ impl Interp<'_> {
         Ok(Value::Scalar(z))
     }
 
-    pub(super) fn push_state_span(&mut self, span: Span) {
-        self.state_spans.push(span);
+    /// Declares a first-order state (its rate to come): its symbol and index.
+    pub(super) fn push_state(&mut self, name: &str, initial: f64, at: Span) -> (ExprId, usize) {
+        let z = self.mech.arena.new_state(name);
+        self.sys.states.push(StateDecl {
+            state: State {
+                name: name.to_string(),
+                initial_value: initial,
+            },
+            rate: None,
+            at,
+        });
+        (z, self.sys.states.len() - 1)
     }
 
     /// Records ż_i, refusing a second rate and accelerations.
     pub(super) fn set_rate(&mut self, i: usize, rate: ExprId, span: Span) -> R<()> {
-        if self.state_rates[i].is_some() {
+        if self.sys.states[i].rate.is_some() {
             return Err(self.err(
                 span,
-                format!("the state `{}` already has a rate", self.states[i].name),
+                format!(
+                    "the state `{}` already has a rate",
+                    self.sys.states[i].state.name
+                ),
             ));
         }
         if self.mech.arena.has_accel(rate) {
             return Err(self.err(span, "a rate may not depend on accelerations".into()));
         }
-        self.state_rates[i] = Some(rate);
+        self.sys.states[i].rate = Some(rate);
         Ok(())
     }
 
@@ -539,17 +469,17 @@ impl Interp<'_> {
         if !ok {
             return Err(self.err(span, format!("input name `{name}` must be an identifier")));
         }
-        let taken = self.inputs.iter().any(|u| u.name == name)
-            || self.coordinates.iter().any(|c| c.name == name)
-            || self.states.iter().any(|z| z.name == name)
-            || self.parameters.iter().any(|p| p.name == name);
+        let taken = self.sys.inputs.iter().any(|u| u.name == name)
+            || self.sys.coordinates.iter().any(|c| c.0.name == name)
+            || self.sys.states.iter().any(|z| z.state.name == name)
+            || self.sys.parameters.iter().any(|p| p.name == name);
         if taken {
             return Err(self.err(
                 span,
                 format!("the name `{name}` is already taken; inputs need names of their own"),
             ));
         }
-        self.inputs.push(ModelInput {
+        self.sys.inputs.push(ModelInput {
             name: name.to_string(),
             default,
         });
@@ -597,7 +527,7 @@ impl Interp<'_> {
                 let d = self.constant(e, "a default component")?;
                 let pname = format!("{name}_{}", ["x", "y", "z"][k]);
                 ids[k] = self.mech.arena.new_param(&pname);
-                self.parameters.push(Parameter {
+                self.sys.parameters.push(Parameter {
                     name: pname,
                     default: d,
                 });
@@ -606,7 +536,7 @@ impl Interp<'_> {
         }
         let d = self.constant(arg, "the default value")?;
         let p = self.mech.arena.new_param(name);
-        self.parameters.push(Parameter {
+        self.sys.parameters.push(Parameter {
             name: name.to_string(),
             default: d,
         });
@@ -952,8 +882,13 @@ impl Interp<'_> {
         }
         let rr = self.mech.arena.powi(radius, 2);
         let ev = Evaluator::new(&self.mech.arena, &[residual, rr]);
-        let defaults: Vec<f64> = self.parameters.iter().map(|p| p.default).collect();
-        let q0: Vec<f64> = self.coordinates.iter().map(|c| c.initial_value).collect();
+        let defaults: Vec<f64> = self.sys.parameters.iter().map(|p| p.default).collect();
+        let q0: Vec<f64> = self
+            .sys
+            .coordinates
+            .iter()
+            .map(|c| c.0.initial_value)
+            .collect();
         let close = |v: &[f64]| v[0].abs() <= 1e-9 * v[1].abs().max(1.0);
         let at_default = ev.eval(&Inputs {
             params: &defaults,
@@ -996,7 +931,7 @@ impl Interp<'_> {
         if identity && finite >= 4 {
             return Ok(());
         }
-        self.constraints.push(Constraint {
+        self.sys.constraints.push(Constraint {
             description: format!("{what} must lie on the surface"),
             expr: residual,
             kind: CondKind::Zero,
@@ -1009,285 +944,9 @@ impl Interp<'_> {
 
     fn finish(mut self, func: &syn::ItemFn, file: &str) -> R<Model> {
         let name_span = func.sig.ident.span();
-        if self.coordinates.is_empty() {
-            return Err(self.err(name_span, "a model needs at least one generalized coordinate: `let q = coordinate(0.0, 0.0);`".into()));
-        }
-        let needs_frame = self
-            .particles
-            .first()
-            .map(|p| p.2)
-            .or(self.bodies.first().map(|b| b.1))
-            .or(self.forces.first().map(|f| f.2));
-        let n_frame = match (self.mech.inertial_frame(), needs_frame) {
-            (Some(f), _) => Some(f),
-            (None, Some(span)) => {
-                return Err(self.err(span, "bodies and loads need an inertial frame: `let N = ReferenceFrame::inertial();`".into()));
-            }
-            (None, None) => None,
-        };
-        let nq = self.coordinates.len();
-        let mut q_terms: Vec<Vec<ExprId>> = vec![Vec::new(); nq];
-        for (p, force, span) in self.forces.clone() {
-            let n = n_frame.expect("checked above");
-            let v = self.mech.vel(p, n).map_err(|e| self.err(span, e.0))?;
-            for (i, qt) in q_terms.iter_mut().enumerate() {
-                let pv = self.mech.partial(&v, Symbol::Speed(i as u32));
-                qt.push(self.mech.dot(&force, &pv));
-            }
-        }
-        for (fr, torque, _span) in self.torques.clone() {
-            let n = n_frame.expect("a torque implies a frame");
-            let w = self.mech.ang_vel(fr, n);
-            for (i, qt) in q_terms.iter_mut().enumerate() {
-                let pw = self.mech.partial(&w, Symbol::Speed(i as u32));
-                qt.push(self.mech.dot(&torque, &pw));
-            }
-        }
-        for (c, len) in self.dampers.clone() {
-            // Q_i = −c · L̇ · ∂L/∂q_i
-            let a = &mut self.mech.arena;
-            let ldot = a.time_derivative(len);
-            for (i, qt) in q_terms.iter_mut().enumerate() {
-                let dl = a.diff(len, Symbol::Coord(i as u32));
-                let t = a.mul(&[c, ldot, dl]);
-                qt.push(a.neg(t));
-            }
-        }
-        for (len, f) in self.path_forces.clone() {
-            // Virtual work: Q_i = −F ∂L/∂q_i, exact for moving attachments
-            // and moving obstacles alike.
-            let a = &mut self.mech.arena;
-            for (i, qt) in q_terms.iter_mut().enumerate() {
-                let dl = a.diff(len, Symbol::Coord(i as u32));
-                let t = a.mul2(f, dl);
-                qt.push(a.neg(t));
-            }
-        }
-        for (i, f) in self.direct_forces.clone() {
-            q_terms[i as usize].push(f);
-        }
-        let q: Vec<ExprId> = q_terms.iter().map(|ts| self.mech.arena.add(ts)).collect();
-        let (asked, asked_span) = match self.formulation {
-            Some((f, span)) => (f, Some(span)),
-            None => (None, None),
-        };
-        // Small trees are derived both ways and keep the shorter equations:
-        // Lagrange's canonical forms can beat the recursion on a body or two
-        // (a particle on a sphere), never on a chain.
-        let before = (asked.is_none() && nq < COMPARE_BELOW).then(|| self.mech.clone());
-        let tree = match (asked, n_frame) {
-            (Some(Formulation::Lagrange), _) => Err("asked for by the model".to_string()),
-            (_, None) => Err("the model has no bodies".to_string()),
-            _ if !self.kinetic.is_empty() => {
-                Err("the model gives a kinetic energy of its own".to_string())
-            }
-            _ => {
-                let particles: Vec<(PointId, ExprId)> =
-                    self.particles.iter().map(|p| (p.0, p.1)).collect();
-                let bodies: Vec<RigidBody> = self.bodies.iter().map(|b| b.0.clone()).collect();
-                let input = TreeInput {
-                    n: nq,
-                    particles: &particles,
-                    bodies: &bodies,
-                    gravity: self.gravity.as_ref().map(|g| &g.0),
-                };
-                self.mech.tree_equations(&input).map_err(|e| e.0)
-            }
-        };
-        let (t, v, eqs, formulation, reason) = match tree {
-            Ok(tree) => {
-                let a = &mut self.mech.arena;
-                let v_user = a.add(&self.potential);
-                let mut forcing = Vec::with_capacity(nq);
-                for (i, (&qi, &bias)) in q.iter().zip(&tree.bias).enumerate() {
-                    let dv = a.diff(v_user, Symbol::Coord(i as u32));
-                    let fi = a.sub(qi, dv);
-                    forcing.push(a.add2(fi, bias));
-                }
-                let v = a.add2(v_user, tree.gravity_potential);
-                let eqs = crate::lagrange::Equations {
-                    mass_matrix: tree.mass_matrix,
-                    forcing,
-                };
-                let tree_cost = equation_cost(&self.mech.arena, &eqs);
-                let mut chosen = (
-                    tree.kinetic_energy,
-                    v,
-                    eqs,
-                    Formulation::Recursive,
-                    "a kinematic tree".to_string(),
-                );
-                if let Some(before) = before {
-                    let tree_mech = std::mem::replace(&mut self.mech, before);
-                    let lagrange = self
-                        .lagrange(n_frame, &q)
-                        .ok()
-                        .map(|l| (equation_cost(&self.mech.arena, &l.2), l));
-                    match lagrange {
-                        Some((cost, (t, v, eqs))) if cost < tree_cost => {
-                            let why = format!(
-                                "a kinematic tree, but Lagrange's equations are shorter here ({cost} nodes against {tree_cost})"
-                            );
-                            chosen = (t, v, eqs, Formulation::Lagrange, why);
-                        }
-                        _ => self.mech = tree_mech,
-                    }
-                }
-                chosen
-            }
-            Err(why) => {
-                if let (Some(Formulation::Recursive), Some(span)) = (asked, asked_span) {
-                    return Err(self.err(
-                        span,
-                        format!("the recursive formulation needs a kinematic tree: {why}"),
-                    ));
-                }
-                let (t, v, eqs) = self.lagrange(n_frame, &q)?;
-                (t, v, eqs, Formulation::Lagrange, why)
-            }
-        };
-        // Differentiating can overflow a constant (`x.powf(1.5e308)` twice
-        // differentiated): the equations then have no real value.
-        {
-            let a = &self.mech.arena;
-            let bad = eqs
-                .mass_matrix
-                .iter()
-                .chain(&eqs.forcing)
-                .chain([&t, &v])
-                .any(|&e| a.is_undefined(e));
-            if bad {
-                return Err(self.err(
-                    name_span,
-                    "the equations of motion have no real value: a constant overflows f64 (or divides by zero) when they are derived; check very large literals or exponents".into(),
-                ));
-            }
-        }
-        // A coordinate nothing with inertia moves has a zero row in M: its
-        // acceleration is undefined at every state, a mistake in the model.
-        for i in 0..nq {
-            if self.mech.arena.is_zero(eqs.mass_matrix[i * nq + i]) {
-                let name = self.coordinates[i].name.clone();
-                return Err(self.err(
-                    self.coordinate_spans[i],
-                    format!(
-                        "`{name}` has no inertia: nothing with a mass or an inertia moves with it, so M is singular everywhere (attach a particle or a body that it moves, or give a `kinetic_energy` in `{name}.dt()`)"
-                    ),
-                ));
-            }
-        }
-        let mut state_rates = Vec::with_capacity(self.states.len());
-        for (i, r) in self.state_rates.iter().enumerate() {
-            match r {
-                Some(r) => state_rates.push(*r),
-                None => {
-                    return Err(self.err(
-                        self.state_spans[i],
-                        format!(
-                            "the state `{}` has no rate: give one with `rate({}, …)` or `state(z0, rate)`",
-                            self.states[i].name, self.states[i].name
-                        ),
-                    ));
-                }
-            }
-        }
-        if let Some(k) = eqs
-            .mass_matrix
-            .iter()
-            .position(|&m| self.mech.arena.has_state_or_input(m))
-        {
-            let i = k / nq;
-            return Err(self.err(
-                self.coordinate_spans[i],
-                "the mass matrix depends on an input or a first-order state; inertia must depend on the coordinates only".into(),
-            ));
-        }
-        let name = func.sig.ident.to_string();
-        let scene = self.scene();
-        Ok(Model {
-            scene,
-            name,
-            file: file.to_string(),
-            arena: self.mech.arena,
-            coordinates: self.coordinates,
-            states: self.states,
-            state_rates,
-            inputs: self.inputs,
-            parameters: self.parameters,
-            outputs: self.outputs,
-            constraints: self.constraints,
-            kinetic_energy: t,
-            potential_energy: v,
-            generalized_forces: q,
-            mass_matrix: eqs.mass_matrix,
-            forcing: eqs.forcing,
-            formulation,
-            formulation_reason: reason,
-        })
-    }
-
-    /// T, V and the equations by Lagrange's method.
-    fn lagrange(
-        &mut self,
-        n_frame: Option<FrameId>,
-        q: &[ExprId],
-    ) -> R<(ExprId, ExprId, crate::lagrange::Equations)> {
-        let mut t_terms = self.kinetic.clone();
-        let mut v_terms = self.potential.clone();
-        let gravity = self.gravity.clone();
-        for (p, m, span) in self.particles.clone() {
-            let n = n_frame.expect("checked above");
-            let t = self
-                .mech
-                .particle_kinetic_energy(p, m, n)
-                .map_err(|e| self.err(span, e.0))?;
-            t_terms.push(t);
-            if let Some((g, gspan)) = &gravity {
-                let r = self
-                    .mech
-                    .pos_from_fixed(p)
-                    .map_err(|e| self.err(*gspan, e.0))?;
-                let gr = self.mech.dot(g, &r);
-                let v = self.mech.arena.mul2(m, gr);
-                v_terms.push(self.mech.arena.neg(v));
-            }
-        }
-        for (b, span) in self.bodies.clone() {
-            let n = n_frame.expect("checked above");
-            let t = self
-                .mech
-                .body_kinetic_energy(&b, n)
-                .map_err(|e| self.err(span, e.0))?;
-            t_terms.push(t);
-            if let Some((g, gspan)) = &gravity {
-                let r = self
-                    .mech
-                    .pos_from_fixed(b.center)
-                    .map_err(|e| self.err(*gspan, e.0))?;
-                let gr = self.mech.dot(g, &r);
-                let v = self.mech.arena.mul2(b.mass, gr);
-                v_terms.push(self.mech.arena.neg(v));
-            }
-        }
-        let nq = self.coordinates.len();
-        let a = &mut self.mech.arena;
-        let t = a.add(&t_terms);
-        let t = crate::lagrange::quadratic_form(a, t, nq);
-        let v = a.add(&v_terms);
-        let lag = a.sub(t, v);
-        let eqs = lagranges_equations(a, lag, q);
-        Ok((t, v, eqs))
-    }
-
-    /// The picture's [`Scene`], in the inertial frame; empty without one.
-    /// Items whose position is not defined (a free point) are left out: a
-    /// picture is never a reason to reject a model.
-    fn scene(&mut self) -> Scene {
-        let mut scene = Scene::default();
-        let Some(n) = self.mech.inertial_frame() else {
-            return scene;
-        };
-        let mut names: Vec<(String, PointId)> = self
+        let d = crate::equations::derive(&mut self.mech, &self.sys)
+            .map_err(|e| self.err(e.at.unwrap_or(name_span), e.message))?;
+        let names: Vec<(String, PointId)> = self
             .bindings
             .iter()
             .filter_map(|(k, v)| match v {
@@ -1295,127 +954,28 @@ impl Interp<'_> {
                 _ => None,
             })
             .collect();
-        names.sort();
-        let tangent: std::collections::HashSet<PointId> = self
-            .paths_made
-            .iter()
-            .flat_map(|p| p.wraps().flat_map(|w| [w.t1, w.t2]))
-            .collect();
-        let mut index: HashMap<PointId, usize> = HashMap::new();
-        let mut point = |mech: &mut Mechanics, scene: &mut Scene, p: PointId| -> Option<usize> {
-            if let Some(&i) = index.get(&p) {
-                return Some(i);
-            }
-            let r = mech.pos_from_fixed(p).ok()?;
-            // Unbound tangent points go unlabelled; other points by id.
-            let name = names.iter().find(|(_, q)| *q == p).map_or_else(
-                || {
-                    if tangent.contains(&p) {
-                        String::new()
-                    } else {
-                        format!("P{}", p.0)
-                    }
-                },
-                |(k, _)| k.clone(),
-            );
-            scene.points.push((name, mech.express(&r, n)));
-            index.insert(p, scene.points.len() - 1);
-            Some(scene.points.len() - 1)
-        };
-        let mut surfaces: Vec<Geometry> = Vec::new();
-        for g in std::mem::take(&mut self.surfaces_made) {
-            let s = match &g {
-                Geometry::Sphere { radius, center } => {
-                    let Ok(c) = self.mech.pos_from_fixed(*center) else {
-                        continue;
-                    };
-                    SceneSurface::Sphere {
-                        center: self.mech.express(&c, n),
-                        radius: *radius,
-                    }
-                }
-                Geometry::Cylinder {
-                    radius,
-                    center,
-                    axis,
-                } => {
-                    let Ok(c) = self.mech.pos_from_fixed(*center) else {
-                        continue;
-                    };
-                    SceneSurface::Cylinder {
-                        center: self.mech.express(&c, n),
-                        axis: self.mech.express(axis, n),
-                        radius: *radius,
-                    }
-                }
-            };
-            if !scene.surfaces.contains(&s) {
-                scene.surfaces.push(s);
-                surfaces.push(g);
-            }
-        }
-        for (a, b) in std::mem::take(&mut self.measured_segments) {
-            if let (Some(i), Some(j)) = (
-                point(&mut self.mech, &mut scene, a),
-                point(&mut self.mech, &mut scene, b),
-            ) && !scene.segments.contains(&(i, j))
-            {
-                scene.segments.push((i, j));
-            }
-        }
-        for path in std::mem::take(&mut self.paths_made) {
-            for piece in &path.pieces {
-                let mut segment = |mech: &mut Mechanics, scene: &mut Scene, a, b| {
-                    if let (Some(i), Some(j)) = (point(mech, scene, a), point(mech, scene, b))
-                        && !scene.segments.contains(&(i, j))
-                    {
-                        scene.segments.push((i, j));
-                    }
-                };
-                match piece {
-                    Piece::Straight(a, b) => segment(&mut self.mech, &mut scene, *a, *b),
-                    Piece::Wrap(w) => {
-                        segment(&mut self.mech, &mut scene, w.from, w.t1);
-                        segment(&mut self.mech, &mut scene, w.t2, w.to);
-                        let center = match &w.obstacle.geometry {
-                            Geometry::Sphere { center, .. } | Geometry::Cylinder { center, .. } => {
-                                *center
-                            }
-                        };
-                        let (Some(t1), Some(t2), Ok(c)) = (
-                            point(&mut self.mech, &mut scene, w.t1),
-                            point(&mut self.mech, &mut scene, w.t2),
-                            self.mech.pos_from_fixed(center),
-                        ) else {
-                            continue;
-                        };
-                        let wrap = SceneWrap {
-                            t1,
-                            t2,
-                            center: self.mech.express(&c, n),
-                            axis: self.mech.express(&w.axis, n),
-                            sweep: w.sweep,
-                        };
-                        if !scene.wraps.contains(&wrap) {
-                            scene.wraps.push(wrap);
-                        }
-                    }
-                }
-            }
-        }
-        for (g, a, b) in std::mem::take(&mut self.measured_arcs) {
-            let Some(k) = surfaces.iter().position(|s| *s == g) else {
-                continue;
-            };
-            if let (Some(i), Some(j)) = (
-                point(&mut self.mech, &mut scene, a),
-                point(&mut self.mech, &mut scene, b),
-            ) && !scene.arcs.contains(&(k, i, j))
-            {
-                scene.arcs.push((k, i, j));
-            }
-        }
-        scene
+        let sys = self.sys;
+        let scene = sys.scene.draw(&mut self.mech, &names);
+        Ok(Model {
+            scene,
+            name: func.sig.ident.to_string(),
+            file: file.to_string(),
+            arena: self.mech.arena,
+            coordinates: sys.coordinates.into_iter().map(|c| c.0).collect(),
+            states: sys.states.into_iter().map(|z| z.state).collect(),
+            state_rates: d.state_rates,
+            inputs: sys.inputs,
+            parameters: sys.parameters,
+            outputs: sys.outputs,
+            constraints: sys.constraints,
+            kinetic_energy: d.kinetic_energy,
+            potential_energy: d.potential_energy,
+            generalized_forces: d.generalized_forces,
+            mass_matrix: d.mass_matrix,
+            forcing: d.forcing,
+            formulation: d.formulation,
+            formulation_reason: d.reason,
+        })
     }
 
     pub fn func_scalar(&mut self, f: Func, x: ExprId) -> ExprId {

@@ -13,7 +13,7 @@ use crate::expr::{ExprId, Inputs};
 use crate::mechanics::biomechanics::{
     self as bio, ACTIVATION_DEFAULTS, Curve, Formulation, MusculotendonParameters,
 };
-use crate::model::{Constraint, State};
+use crate::model::Constraint;
 
 /// An activation model: its excitation input and how activation follows it.
 #[derive(Clone, Debug)]
@@ -354,7 +354,7 @@ impl Interp<'_> {
                     ));
                 }
                 let name = format!("e_{}", a.name);
-                if let Some(u) = self.inputs.iter_mut().find(|u| u.name == name) {
+                if let Some(u) = self.sys.inputs.iter_mut().find(|u| u.name == name) {
                     u.default = v;
                 }
                 Ok(Value::Activation(Box::new(a)))
@@ -420,7 +420,7 @@ impl Interp<'_> {
                     format!("`{}`'s {what} must be positive", m.name),
                 ));
             }
-            self.constraints.push(Constraint {
+            self.sys.constraints.push(Constraint {
                 description: format!("{} of {} > 0", what, m.name),
                 expr: v,
                 kind: super::value::CondKind::Positive,
@@ -442,7 +442,7 @@ impl Interp<'_> {
                     act.excitation,
                     consts,
                 );
-                self.state_rates[i] = Some(rate);
+                self.sys.states[i].rate = Some(rate);
                 a
             }
             None => act.excitation,
@@ -458,11 +458,11 @@ impl Interp<'_> {
             own.as_ref().map(|((z, _), _)| *z),
         );
         if let (Some(((_, i), _)), Some(rate)) = (&own, eqs.state_rate) {
-            self.state_rates[*i] = Some(rate);
+            self.sys.states[*i].rate = Some(rate);
             let z0 = self.equilibrium(&m, *i, rate, &eqs)?;
-            self.states[*i].initial_value = z0;
+            self.sys.states[*i].state.initial_value = z0;
         }
-        self.path_forces.push((m.length, eqs.tendon_force));
+        self.sys.path_forces.push((m.length, eqs.tendon_force));
         self.muscles.insert(
             m.name.clone(),
             MuscleInstance {
@@ -472,17 +472,6 @@ impl Interp<'_> {
             },
         );
         Ok(Value::Unit)
-    }
-
-    fn push_state(&mut self, name: &str, initial: f64, span: Span) -> (ExprId, usize) {
-        let z = self.mech.arena.new_state(name);
-        self.states.push(State {
-            name: name.to_string(),
-            initial_value: initial,
-        });
-        self.push_state_span(span);
-        self.state_rates.push(None);
-        (z, self.states.len() - 1)
     }
 
     /// The initial value of a muscle's own state: from
@@ -496,11 +485,21 @@ impl Interp<'_> {
         rate: ExprId,
         eqs: &bio::MusculotendonEquations,
     ) -> R<f64> {
-        let params: Vec<f64> = self.parameters.iter().map(|p| p.default).collect();
-        let q: Vec<f64> = self.coordinates.iter().map(|c| c.initial_value).collect();
+        let params: Vec<f64> = self.sys.parameters.iter().map(|p| p.default).collect();
+        let q: Vec<f64> = self
+            .sys
+            .coordinates
+            .iter()
+            .map(|c| c.0.initial_value)
+            .collect();
         let qd = vec![0.0; q.len()];
-        let u: Vec<f64> = self.inputs.iter().map(|u| u.default).collect();
-        let mut z: Vec<f64> = self.states.iter().map(|s| s.initial_value).collect();
+        let u: Vec<f64> = self.sys.inputs.iter().map(|u| u.default).collect();
+        let mut z: Vec<f64> = self
+            .sys
+            .states
+            .iter()
+            .map(|s| s.state.initial_value)
+            .collect();
         let ev = crate::expr::Evaluator::new(&self.mech.arena, &[rate, eqs.fiber_length]);
         let l_m_opt =
             crate::expr::Evaluator::new(&self.mech.arena, &[m.parameters.optimal_fiber_length])

@@ -10,6 +10,8 @@
 pub mod biomechanics;
 mod frame;
 pub mod pathway;
+mod scene;
+pub mod system;
 pub mod tree;
 mod vector;
 pub mod wrapping;
