@@ -63,8 +63,9 @@ fn rhs_ops(src: &str) -> usize {
 
 #[test]
 fn recursive_chains_stay_within_their_operation_bounds() {
-    // Lagrange's method gave 76,336 rhs operations at N = 12 and 521,048
-    // at N = 20 for the planar chain, 84,157 for the 3-D one at N = 12.
+    // Lagrange's method gives 33,656 rhs operations at N = 12 and 199,566
+    // at N = 20 for the planar chain, 73,707 for the 3-D one at N = 12
+    // (`cargo bench -p sinew-codegen --bench derive -- derive/`).
     use sinew_codegen::samples::{n_link_chain, spatial_chain};
     let planar12 = rhs_ops(&n_link_chain(12));
     let planar20 = rhs_ops(&n_link_chain(20));

@@ -17,17 +17,44 @@ fn seed(c: &mut Criterion) {
 
 fn chain(c: &mut Criterion) {
     use sinew_codegen::optimize::{Kind, Program};
-    for (family, make) in [
+    let lagrange =
+        |src: String| src.replacen("() {\n", "() {\n    formulation(\"lagrange\");\n", 1);
+    let families: [(&str, fn(usize) -> String, &[usize], bool); 4] = [
         (
             "n_link_chain",
-            sinew_codegen::samples::n_link_chain as fn(usize) -> String,
+            sinew_codegen::samples::n_link_chain,
+            &[1, 2, 4, 8, 12, 16, 20],
+            false,
         ),
-        ("spatial_chain", sinew_codegen::samples::spatial_chain),
-    ] {
+        (
+            "spatial_chain",
+            sinew_codegen::samples::spatial_chain,
+            &[1, 2, 4, 8, 12, 16, 20],
+            false,
+        ),
+        // The same chains by Lagrange's method, for the README's comparison.
+        (
+            "n_link_chain_lagrange",
+            sinew_codegen::samples::n_link_chain,
+            &[4, 8, 12, 20],
+            true,
+        ),
+        (
+            "spatial_chain_lagrange",
+            sinew_codegen::samples::spatial_chain,
+            &[4, 8, 12],
+            true,
+        ),
+    ];
+    for (family, make, sizes, by_lagrange) in families {
         let mut g = c.benchmark_group(format!("derive/{family}"));
         g.sample_size(10);
-        for n in [1usize, 2, 4, 8, 12, 16, 20] {
-            let src = make(n);
+        for &n in sizes {
+            let src = if by_lagrange {
+                lagrange(make(n))
+            } else {
+                make(n)
+            };
             let m = sinew_codegen::lang::parse_model(&src, "chain.rs").unwrap();
             let ops = Program::build(&m).function(Kind::Rhs).op_counts().total();
             eprintln!(
@@ -46,7 +73,7 @@ fn chain(c: &mut Criterion) {
 /// The whole optimizer, exact Jacobians and implicit form included, on the
 /// chains (prints DAG nodes and the derivative functions' operations).
 fn jacobians(c: &mut Criterion) {
-    use sinew_codegen::optimize::{Kind, Program};
+    use sinew_codegen::optimize::{Derivatives, Kind, Program};
     for (family, make) in [
         (
             "n_link_chain",
@@ -59,7 +86,8 @@ fn jacobians(c: &mut Criterion) {
         for n in [2usize, 4, 8, 12] {
             let src = make(n);
             let m = sinew_codegen::lang::parse_model(&src, "chain.rs").unwrap();
-            let p = Program::build(&m);
+            // Derivatives asked for: `Auto` leaves them out of long chains.
+            let p = Program::build_with(&m, Derivatives::On);
             let ops = |k: Kind| p.function(k).op_counts().total();
             eprintln!(
                 "{family} N={n}: {} model nodes, {} after the program; ops rhs {}, jacobian {}, residual_jacobian_x {}, residual_jacobian_xdot {}",
@@ -71,7 +99,7 @@ fn jacobians(c: &mut Criterion) {
                 ops(Kind::ResidualJacobianXdot),
             );
             g.bench_with_input(BenchmarkId::from_parameter(n), &m, |b, m| {
-                b.iter(|| Program::build(m))
+                b.iter(|| Program::build_with(m, Derivatives::On))
             });
         }
         g.finish();
