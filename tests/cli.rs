@@ -260,6 +260,9 @@ fn simulate_reports_bad_input_in_one_line() {
             "more than --max-csv-gb 0.01",
         ),
         (vec!["--max-csv-gb=-1"], "--max-csv-gb must be positive"),
+        (vec!["--rtol", "0"], "--rtol must be positive"),
+        (vec!["--rtol", "nan"], "--rtol must be positive"),
+        (vec!["--atol=-1"], "--atol must be zero or positive"),
         // A fixed 1,000,000 steps stopped long runs with no way round.
         (vec!["--max-steps", "0"], "--max-steps must be at least 1"),
         (vec!["--max-steps", "20"], "too many steps (20)"),
@@ -1153,4 +1156,23 @@ fn simulate_shows_a_progress_bar_only_on_a_terminal() {
         "no `t = … s` in the bar: {screen:?}"
     );
     let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn emit_to_an_unwritable_directory_is_one_line_naming_out() {
+    let (code, out, err) = sinew(
+        &[
+            "emit",
+            "examples/models/spring.rs",
+            "--out",
+            "/proc/sinew-cannot-be-here",
+        ],
+        "",
+    );
+    assert_eq!(code, 1, "{out}{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("sinew: error: --out /proc/sinew-cannot-be-here: "),
+        "{err}"
+    );
 }

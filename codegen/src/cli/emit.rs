@@ -40,13 +40,13 @@ pub fn run(
     let mut program = Program::build_with(model, derivatives);
     program.trig = trig;
     if let Err(e) = std::fs::create_dir_all(out) {
-        eprintln!("{out}: error: {e}");
+        eprintln!("sinew: error: --out {out}: {e}");
         return 1;
     }
     for (ext, text) in render(&program, rust, c, true) {
         let path = std::path::Path::new(out).join(format!("{}.{ext}", program.model_name));
         if let Err(e) = write_if_changed(&path, &text) {
-            eprintln!("{e}");
+            eprintln!("sinew: error: {e}");
             return 1;
         }
         println!("wrote {}", path.display());

@@ -256,6 +256,18 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     if a.max_steps == 0 {
         return Err("--max-steps must be at least 1".into());
     }
+    if !(a.rtol > 0.0 && a.rtol.is_finite()) {
+        return Err(format!(
+            "--rtol must be positive and finite, got {}",
+            a.rtol
+        ));
+    }
+    if !(a.atol >= 0.0 && a.atol.is_finite()) {
+        return Err(format!(
+            "--atol must be zero or positive and finite, got {}",
+            a.atol
+        ));
+    }
     let n = model.nq();
     let pnames: Vec<String> = model.parameters.iter().map(|p| p.name.clone()).collect();
     let qnames: Vec<String> = model.coordinates.iter().map(|c| c.name.clone()).collect();
