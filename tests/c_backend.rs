@@ -523,8 +523,8 @@ int main(void) {{
     double x[{up}_NX + 1], c[{up}_NC + 1], xd[{up}_NX + 1], y[{up}_NY + 1];
     long k, ok = 0;
     int i;
-    {n}_prepare(p, c);
     feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW);
+    {n}_prepare(p, c);
     for (k = 0; k <= {samples}; ++k) {{
         for (i = 0; i < {up}_NQ; ++i) {{
             double w = k == 0 ? 0.5 : fmod(k * (0.6180339887498949 + 0.41421356 * i), 1.0);
@@ -598,11 +598,15 @@ fn piecewise_branches_raise_no_fp_exception_with_traps_enabled() {
     // Every branch is finite where it is taken over the harness's sweep
     // (coordinates in [−π, π], q = 0 included); untaken, each would raise
     // an exception: log(0), 1/0, sqrt(−1), asin(2), acos(−3), exp(942).
+    // Traps are on from prepare: `parameters` is never taken, and at b = 0
+    // its ln(b) and 1/b would trap there if they were left in prepare.
     let src = "fn branches() {
         let q = coordinate(0.5, 0.3);
         let p = coordinate(-0.2, 0.1);
         let a = parameter(2.0);
+        let b = parameter(0.0);
         kinetic_energy(q.dt().powi(2) + p.dt().powi(2));
+        output(\"parameters\", piecewise(q > 10, q * ln(b) + 1 / b, q));
         let s = sqrt(q);
         output(\"shared\", piecewise(q > 0, s, 0) + piecewise(q > 0, 2 * s + 1, 1));
         output(\"logs\", piecewise(q > 0, ln(q) + 1 / q + q.powf(p), exp(q)));
@@ -625,17 +629,20 @@ fn piecewise_branches_raise_no_fp_exception_with_traps_enabled() {
     let _ = std::fs::remove_dir_all(dir);
     // Where a branch is taken, its value is the unguarded one.
     let m = sinew_codegen::parse_model(src, "branches.rs").unwrap();
-    let e = m.evaluate(&[2.0], &[0.7, 0.3], &[0.0, 0.0]).unwrap();
+    let e = m.evaluate(&[2.0, 0.0], &[0.7, 0.3], &[0.0, 0.0]).unwrap();
     let want_logs = 0.7f64.ln() + 1.0 / 0.7 + 0.7f64.powf(0.3);
     let want_inverse = 0.6f64.asin() + 0.3f64.acos() + 0.3f64.tan();
     let want_nested = (0.3f64 * 0.7).ln();
-    let e2 = m.evaluate(&[2.0], &[0.2, -0.4], &[0.0, 0.0]).unwrap();
-    assert!((e2.outputs[4] - 60f64.exp()).abs() <= 1e-14 * 60f64.exp());
-    assert!((e2.outputs[3] - (0.4f64.sqrt() / 0.2)).abs() <= 1e-14);
+    let e2 = m.evaluate(&[2.0, 0.0], &[0.2, -0.4], &[0.0, 0.0]).unwrap();
+    assert!((e2.outputs[5] - 60f64.exp()).abs() <= 1e-14 * 60f64.exp());
+    assert!((e2.outputs[4] - (0.4f64.sqrt() / 0.2)).abs() <= 1e-14);
+    // Taken, the guarded parameter branch is the unguarded value.
+    let e3 = m.evaluate(&[2.0, 3.0], &[11.0, 0.3], &[0.0, 0.0]).unwrap();
+    assert!((e3.outputs[0] - (11.0 * 3f64.ln() + 1.0 / 3.0)).abs() <= 1e-13);
     for (got, want) in [
-        (e.outputs[1], want_logs),
-        (e.outputs[2], want_inverse),
-        (e.outputs[3], want_nested),
+        (e.outputs[2], want_logs),
+        (e.outputs[3], want_inverse),
+        (e.outputs[4], want_nested),
     ] {
         assert!(
             (got - want).abs() <= 1e-14 * want.abs().max(1.0),

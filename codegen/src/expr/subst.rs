@@ -42,7 +42,10 @@ impl Arena {
     /// sinh, cosh, tan, asin and acos). Where the branch is taken it is the
     /// same value; where it is not, straight-line code that computes it
     /// anyway raises no FP exception (no log(0), sqrt(−1), 1/0 or overflow).
-    /// Parameter-only arguments are left alone, so they stay in prepare.
+    /// Parameter-only arguments are guarded too (a parameter set may make
+    /// the untaken branch undefined, and prepare would then trap), which
+    /// moves them from prepare to the step functions; only constants, and
+    /// branches of a condition on parameters alone, are left as they are.
     pub fn guard_branch(&mut self, cond: ExprId, e: ExprId, when_positive: bool) -> ExprId {
         let mut done: HashMap<ExprId, ExprId> = HashMap::new();
         let one = self.one();
@@ -50,7 +53,7 @@ impl Arena {
         for n in self.reachable(&[e]) {
             let get = |x: &ExprId| done[x];
             let guard = |a: &mut Arena, x: ExprId, safe: ExprId| -> ExprId {
-                if a.is_parameter_only(x) {
+                if a.as_num(x).is_some() || a.is_parameter_only(cond) {
                     x
                 } else if when_positive {
                     a.select(cond, x, safe)
