@@ -15,11 +15,14 @@ fn seed(c: &mut Criterion) {
     });
 }
 
+/// (name, source for N links, the Ns, whether by Lagrange's method).
+type Family = (&'static str, fn(usize) -> String, &'static [usize], bool);
+
 fn chain(c: &mut Criterion) {
     use sinew_codegen::optimize::{Kind, Program};
     let lagrange =
         |src: String| src.replacen("() {\n", "() {\n    formulation(\"lagrange\");\n", 1);
-    let families: [(&str, fn(usize) -> String, &[usize], bool); 4] = [
+    let families: [Family; 4] = [
         (
             "n_link_chain",
             sinew_codegen::samples::n_link_chain,

@@ -145,9 +145,9 @@ void sphere_muscle_prepare(const double *SPHERE_MUSCLE_RESTRICT p, double *SPHER
     c[10] = -p[2];
     c[11] = -(2.0 * p[0] * p[1]);
     c[12] = t1 / p[1];
-    c[13] = p[2];
+    c[13] = 0.5 * p[2];
     c[14] = t0;
-    c[15] = p[1];
+    c[15] = 0.5 * p[1];
     c[16] = t2;
     c[17] = 2.0 * p[0];
     c[18] = -(2.0 * p[0]);
@@ -259,7 +259,7 @@ int sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *S
     const double t11 = c[6] + t5;
     const double t12 = c[7] + t6;
     const double t13 = c[8] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
-    e[0] = 0.5 * (c[13] * (t13 * t13) + c[14] * (c[15] * (x[2] * x[2]) + c[15] * (t0 * t0) * (x[3] * x[3])));
+    e[0] = c[13] * (t13 * t13) + c[14] * (c[15] * (x[2] * x[2]) + c[15] * (t0 * t0) * (x[3] * x[3]));
     for (int i = 0; i < 1; ++i) {
         if (!sphere_muscle_finite(e[i])) {
             return SPHERE_MUSCLE_NON_FINITE;

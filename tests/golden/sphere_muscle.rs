@@ -87,9 +87,9 @@ impl SphereMuscle {
         c[10] = -p[2];
         c[11] = -(2.0 * p[0] * p[1]);
         c[12] = t1 / p[1];
-        c[13] = p[2];
+        c[13] = 0.5 * p[2];
         c[14] = t0;
-        c[15] = p[1];
+        c[15] = 0.5 * p[1];
         c[16] = t2;
         c[17] = 2.0 * p[0];
         c[18] = -(2.0 * p[0]);
@@ -222,9 +222,8 @@ impl SphereMuscle {
         let t12 = c[7] + t6;
         let t13 = c[8] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
-        energy[0] = 0.5
-            * (c[13] * (t13 * t13)
-                + c[14] * (c[15] * (x[2] * x[2]) + c[15] * (t0 * t0) * (x[3] * x[3])));
+        energy[0] = c[13] * (t13 * t13)
+            + c[14] * (c[15] * (x[2] * x[2]) + c[15] * (t0 * t0) * (x[3] * x[3]));
         if !energy.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }

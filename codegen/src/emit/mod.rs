@@ -143,7 +143,17 @@ pub fn type_name(model: &str) -> String {
 }
 
 /// A double literal that reads back exactly (shortest round-trip form).
+/// The optimizer folds no constant to a non-finite value (the arena makes
+/// those undefined, a model error); should one reach here it is C99's
+/// `NAN` or `INFINITY`, so the function reports it as error 2 at run time
+/// instead of failing to compile.
 pub fn float_literal(v: f64) -> String {
+    if v.is_nan() {
+        return "NAN".into();
+    }
+    if v.is_infinite() {
+        return if v > 0.0 { "INFINITY" } else { "-INFINITY" }.into();
+    }
     let s = format!("{v:?}");
     if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
         s

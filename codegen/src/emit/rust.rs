@@ -256,6 +256,17 @@ fn unparse(ts: TokenStream) -> String {
 }
 
 fn lit(v: f64) -> TokenStream {
+    // As the C backend's `float_literal`: never expected, never a panic.
+    if v.is_nan() {
+        return quote!(f64::NAN);
+    }
+    if v.is_infinite() {
+        return if v > 0.0 {
+            quote!(f64::INFINITY)
+        } else {
+            quote!(f64::NEG_INFINITY)
+        };
+    }
     if v < 0.0 {
         let a = Literal::f64_unsuffixed(-v);
         quote!(-#a)
@@ -609,6 +620,10 @@ fn prec(e: &Expr) -> u8 {
 /// rustc cannot infer for `(-0.25).atan2(x)`.
 fn receiver(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
     match e {
+        Expr::Lit(v) if !v.is_finite() => {
+            let l = lit(*v);
+            quote!((#l))
+        }
         Expr::Lit(v) if *v < 0.0 => {
             let a = Literal::f64_suffixed(-v);
             quote!((-#a))

@@ -137,6 +137,9 @@ impl Arena {
             return self.zero();
         }
         let cid = self.num(c);
+        if self.is_undefined(cid) {
+            return cid;
+        }
         let mut fs = vec![cid];
         match self.node(rest) {
             Node::Mul(xs) => fs.extend_from_slice(xs),
@@ -176,11 +179,19 @@ impl Arena {
         for rest in order {
             let c = coeffs[&rest];
             if !c.is_zero() {
-                out.push(self.with_coeff(c, rest));
+                let t = self.with_coeff(c, rest);
+                // Coefficients that overflowed when collected (2e308·q).
+                if self.is_undefined(t) {
+                    return t;
+                }
+                out.push(t);
             }
         }
         if !constant.is_zero() {
             let c = self.num(constant);
+            if self.is_undefined(c) {
+                return c;
+            }
             out.insert(0, c);
         }
         match out.len() {
@@ -352,6 +363,11 @@ impl Arena {
         }
         if !coeff.is_one() {
             let c = self.num(coeff);
+            // A coefficient that overflowed (q·1e308·4) has no real value,
+            // and neither has the product.
+            if self.is_undefined(c) {
+                return c;
+            }
             out.insert(0, c);
         }
         self.intern(Node::Mul(out.into_boxed_slice()))
@@ -367,6 +383,16 @@ impl Arena {
         }
         let bn = self.as_num(b);
         let en = self.as_num(e);
+        if (bn.is_none() || en.is_none()) && self.is_constant(b) && self.is_constant(e) {
+            // Constants that are not numbers ((1 − √2)^½): as in `func`.
+            // Only a fractional power of a negative constant: a constant
+            // reciprocal stays symbolic, for the factoring to cancel.
+            let v =
+                crate::expr::Evaluator::new(self, &[b, e]).eval(&crate::expr::Inputs::default());
+            if v[1] != v[1].trunc() && super::eval::pow(v[0], v[1]).is_nan() {
+                return self.undefined();
+            }
+        }
         if let Some(en) = en {
             if en.is_zero() {
                 return self.one();
@@ -440,8 +466,12 @@ impl Arena {
             let x = n.to_f64();
             let exact_zero = n.is_zero();
             match f {
-                Func::Sin | Func::Tan | Func::Asin | Func::Atan if exact_zero => return a,
-                Func::Cos | Func::Exp if exact_zero => return self.one(),
+                Func::Sin | Func::Tan | Func::Asin | Func::Atan | Func::Sinh | Func::Tanh
+                    if exact_zero =>
+                {
+                    return a;
+                }
+                Func::Cos | Func::Exp | Func::Cosh if exact_zero => return self.one(),
                 Func::Ln if n.is_one() => return self.zero(),
                 Func::Acos if n.is_one() => return self.zero(),
                 Func::Abs => {
@@ -462,6 +492,16 @@ impl Arena {
             }
             // An exact argument stays symbolic (sin(1)); it is a constant the
             // optimizer folds, and printing keeps it readable.
+        } else if self.is_constant(a) {
+            // A constant that is not a number (acos(√2)): evaluated once, so
+            // that one outside the function's domain has no real value here
+            // too, not a NaN for the optimizer to fold into the program.
+            let x =
+                crate::expr::Evaluator::new(self, &[a]).eval(&crate::expr::Inputs::default())[0];
+            let y = f.apply(x);
+            if !x.is_finite() || !y.is_finite() || (matches!(f, Func::Ln) && x <= 0.0) {
+                return self.undefined();
+            }
         }
         match (f, self.node(a).clone()) {
             (Func::Abs, Node::Func(Func::Abs, _)) => a,

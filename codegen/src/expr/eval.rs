@@ -114,7 +114,13 @@ pub fn pow(x: f64, e: f64) -> f64 {
     if e == -0.5 {
         return 1.0 / x.sqrt();
     }
-    if (e * 2.0).fract() == 0.0 {
+    if e == e.trunc() {
+        // A whole power beyond the multiplied-out range: powf is exact in
+        // sign and magnitude there (the halves' branch below would take a
+        // square root of a negative base).
+        return x.powf(e);
+    }
+    if (e * 2.0).fract() == 0.0 && (e * 2.0).abs() <= 64.0 {
         // x^(k/2) = sqrt(x)^k
         let n = (e * 2.0) as i32;
         let p = x.sqrt().powi(n.abs());

@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 
 use proc_macro2::Span;
+use syn::ext::IdentExt;
 use syn::spanned::Spanned;
 
 use super::value::{CondKind, Value};
@@ -167,7 +168,7 @@ pub(super) const POISONED: &str = "\u{0}poisoned";
 
 fn pattern_names(p: &syn::Pat) -> Vec<String> {
     match p {
-        syn::Pat::Ident(pi) => vec![pi.ident.to_string()],
+        syn::Pat::Ident(pi) => vec![pi.ident.unraw().to_string()],
         syn::Pat::Tuple(t) => t.elems.iter().flat_map(pattern_names).collect(),
         syn::Pat::Type(t) => pattern_names(&t.pat),
         _ => Vec::new(),
@@ -219,7 +220,8 @@ impl Interp<'_> {
                 if pi.by_ref.is_some() || pi.subpat.is_some() {
                     return Err(self.err(pi.span(), "expected a plain name after `let`".into()));
                 }
-                let name = pi.ident.to_string();
+                // `r#loop` names the model's `loop`: generated names carry no `r#`.
+                let name = pi.ident.unraw().to_string();
                 let value = self.let_value(&name, pi.ident.span(), &init.expr)?;
                 self.bind(&name, value);
                 Ok(())
@@ -244,7 +246,7 @@ impl Interp<'_> {
                 }
                 for (p, v) in pt.elems.iter().zip(items) {
                     match p {
-                        syn::Pat::Ident(pi) => self.bind(&pi.ident.to_string(), v),
+                        syn::Pat::Ident(pi) => self.bind(&pi.ident.unraw().to_string(), v),
                         syn::Pat::Wild(_) => {}
                         other => {
                             return Err(self.err(
@@ -986,7 +988,7 @@ impl Interp<'_> {
 pub(super) fn path_str(p: &syn::Path) -> String {
     p.segments
         .iter()
-        .map(|s| s.ident.to_string())
+        .map(|s| s.ident.unraw().to_string())
         .collect::<Vec<_>>()
         .join("::")
 }

@@ -33,7 +33,19 @@ pub(super) fn factor_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
                 let v: Vec<ExprId> = xs.iter().map(get).collect();
                 a.mul(&v)
             }
-            Node::Pow(b, x) => a.pow(get(&b), get(&x)),
+            Node::Pow(b, x) => {
+                // A sum of quotients factored into a product is not raised
+                // to a power beyond ±1: the power would distribute over the
+                // factors, and (s·(1 + 1/q))² overflows to 0·∞ at s = 0,
+                // q = 1e-300, where the model squares 0/q + 0 = 0.
+                let (b2, x2) = (get(&b), get(&x));
+                let beyond_one = a.as_num(x2).is_some_and(|e| e.to_f64().abs() > 1.0);
+                if beyond_one && matches!(a.node(b2), Node::Mul(_)) && has_quotient(a, b) {
+                    a.pow(b, x2)
+                } else {
+                    a.pow(b2, x2)
+                }
+            }
             Node::Func(f, x) => a.func(f, get(&x)),
             Node::Atan2(y, x) => a.atan2(get(&y), get(&x)),
             Node::Select(c, x, y) => a.select(get(&c), get(&x), get(&y)),
@@ -43,6 +55,19 @@ pub(super) fn factor_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
         done.insert(n, new);
     }
     roots.iter().map(|r| done[r]).collect()
+}
+
+/// Whether `e` is a sum with a term that divides (a negative power).
+fn has_quotient(a: &mut Arena, e: ExprId) -> bool {
+    let Node::Add(ts) = a.node(e).clone() else {
+        return false;
+    };
+    ts.iter().any(|&t| {
+        split(a, t)
+            .1
+            .iter()
+            .any(|(_, x)| a.as_num(*x).is_some_and(|n| n.is_negative()))
+    })
 }
 
 /// A group's operand after factoring: a sum stays one group; a product that
@@ -107,9 +132,13 @@ fn factor_one(a: &mut Arena, terms: &[ExprId]) -> ExprId {
             break;
         }
     }
+    // Only a coefficient of at least one comes out: the terms left inside
+    // shrink, so none overflows where the model's own did not (taking ½ out
+    // of q − 3/2 made 2q − 3, and 1e308/(q − 3/2) became 2e308/(2q − 3)),
+    // and none rounds a tiny coefficient to zero.
     let coeff = g
         .and_then(|(n, d)| Rational::new(n as i128, d as i128))
-        .filter(|r| !r.is_one() && !r.is_zero());
+        .filter(|r| !r.is_one() && !r.is_zero() && r.to_f64() >= 1.0);
     // Bases in every term with a numeric exponent of one sign: the smallest.
     let mut common: Vec<(ExprId, Num)> = Vec::new();
     if let Some((_, first)) = parts.first() {

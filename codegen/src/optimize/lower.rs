@@ -696,7 +696,10 @@ impl<'a> Lowerer<'a> {
         };
         let twice = n.times(Num::Rat(Rational::integer(2)));
         match (n, twice) {
-            (Num::Rat(r), _) if r.is_integer() => {
+            // Repeated squaring doubles the relative error at each step: a
+            // chain only up to the 64th power (as the DAG's evaluator does),
+            // powf beyond (q^(3·10⁹) was 2e-7 off by squaring).
+            (Num::Rat(r), _) if r.is_integer() && r.numer().unsigned_abs() <= 64 => {
                 let k = r.numer();
                 let p = self.chain(base, k.unsigned_abs());
                 if k < 0 {
@@ -705,7 +708,7 @@ impl<'a> Lowerer<'a> {
                     p
                 }
             }
-            (_, Num::Rat(r2)) if r2.is_integer() => {
+            (_, Num::Rat(r2)) if r2.is_integer() && r2.numer().unsigned_abs() <= 64 => {
                 let k = r2.numer();
                 let s = match self.sqrt_of.get(&b).copied() {
                     Some(node) => {
