@@ -1176,3 +1176,36 @@ fn emit_to_an_unwritable_directory_is_one_line_naming_out() {
         "{err}"
     );
 }
+
+/// `simulate --init` starts a muscle in equilibrium at the given angle
+/// (its fiber state solved again there), not at the defaults' equilibrium.
+#[test]
+fn simulate_starts_a_muscle_in_equilibrium_where_it_is_told_to_start() {
+    let dir = temp_dir("equilibrium");
+    let model = "examples/models/elbow_muscles.rs";
+    let (code, _, err) = sinew(
+        &[
+            "simulate",
+            model,
+            "--t-end",
+            "0.01",
+            "--init",
+            "elbow=0.8",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let first = &trajectory(&dir)[0];
+    let line = format!(
+        "{{\"q\":[0.8],\"qd\":[0],\"z\":[{:?},{:?},{:?}]}}\n",
+        first[3], first[4], first[5]
+    );
+    let (code, out, err) = sinew(&["eval", model], &line);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let rate = v["zdot"][0].as_f64().unwrap();
+    assert!(rate.abs() < 1e-6, "fiber rate {rate} at the start");
+    let _ = std::fs::remove_dir_all(dir);
+}

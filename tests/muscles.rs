@@ -289,3 +289,37 @@ fn muscle_misuse_is_a_clear_error() {
         assert!(h.contains(fragment), "`{h}` does not say `{fragment}`");
     }
 }
+
+/// A muscle's initial fiber state is an equation, not a number: at the
+/// defaults `initial_states_at` gives the derived initial states, and at
+/// another elbow angle (or other parameters) it solves the equilibrium
+/// again, so the state's rate is zero there. Regression: `simulate --init`
+/// and `--set` kept the equilibrium of the defaults, a fiber rate of −3e8
+/// at elbow = 0.8.
+#[test]
+fn the_initial_fiber_equilibrium_is_solved_again_where_the_model_starts() {
+    let path = format!(
+        "{}/../examples/models/elbow_muscles.rs",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let m = sinew_codegen::parse_model_file(&path).unwrap();
+    assert!(m.states[0].defined_by.is_some(), "{:?}", m.states[0]);
+    assert!(m.states[1].defined_by.is_none(), "an activation is given");
+    let p = m.default_params();
+    let u = m.default_inputs();
+    let q0: Vec<f64> = m.coordinates.iter().map(|c| c.initial_value).collect();
+    let z0 = m.initial_states_at(&p, &q0, &u).unwrap();
+    for (a, b) in z0.iter().zip(m.initial_states()) {
+        assert!((a - b).abs() <= 1e-12, "{a} vs {b}");
+    }
+    let rate = |q: f64, z: &[f64]| {
+        m.evaluator()
+            .evaluate_with(&p, &[q], &[0.0], z, &u)
+            .unwrap()
+            .zdot[0]
+    };
+    let z = m.initial_states_at(&p, &[0.8], &u).unwrap();
+    assert!((z[0] - z0[0]).abs() > 0.05, "the equilibrium moves: {z:?}");
+    assert!(rate(0.8, &z).abs() < 1e-6, "{}", rate(0.8, &z));
+    assert!(rate(0.8, &z0).abs() > 1e3, "the old state was far from it");
+}

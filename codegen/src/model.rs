@@ -144,7 +144,66 @@ pub struct Model {
 #[derive(Clone, Debug, PartialEq)]
 pub struct State {
     pub name: String,
+    /// At the default parameters and the initial coordinates.
     pub initial_value: f64,
+    /// Set when the initial value is defined by an equation, not given: a
+    /// muscle's fiber state in equilibrium, or one matching a given fiber
+    /// length. A caller that changes parameters, coordinates or inputs
+    /// solves it again ([`Model::initial_states_at`]).
+    pub defined_by: Option<InitialRoot>,
+}
+
+/// z_i is the zero of `residual` in `bracket` (the first sign change of a
+/// scan, refined by bisection), at the initial coordinates with zero speeds
+/// and the states before it at their own initial values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitialRoot {
+    pub residual: ExprId,
+    pub bracket: (f64, f64),
+    /// What it solves, for an error: "the equilibrium fiber length of `m`".
+    pub what: String,
+}
+
+/// The first sign change of `f` in [lo, hi], by a scan of 400 steps and
+/// then bisection to the last bit; None without one.
+pub fn bisect(mut f: impl FnMut(f64) -> f64, lo: f64, hi: f64) -> Option<f64> {
+    let n = 400;
+    let mut prev: Option<(f64, f64)> = None;
+    for k in 0..=n {
+        let x = lo + (hi - lo) * k as f64 / n as f64;
+        let y = f(x);
+        if !y.is_finite() {
+            prev = None;
+            continue;
+        }
+        if y == 0.0 {
+            return Some(x);
+        }
+        if let Some((px, py)) = prev
+            && (py < 0.0) != (y < 0.0)
+        {
+            let (mut a, mut b, mut fa) = (px, x, py);
+            for _ in 0..200 {
+                let m = 0.5 * (a + b);
+                if m <= a || m >= b {
+                    break;
+                }
+                let fm = f(m);
+                if !fm.is_finite() {
+                    return None;
+                }
+                if (fm < 0.0) == (fa < 0.0) {
+                    a = m;
+                    fa = fm;
+                } else {
+                    b = m;
+                }
+            }
+            return Some(0.5 * (a + b));
+        }
+        prev = Some((x, y));
+    }
+    None
 }
 
 /// An input of a model (an excitation, a torque).
@@ -201,6 +260,50 @@ impl Model {
     /// The states' initial values.
     pub fn initial_states(&self) -> Vec<f64> {
         self.states.iter().map(|s| s.initial_value).collect()
+    }
+
+    /// The initial first-order states at these parameters, coordinates and
+    /// inputs: the given ones as declared, those defined by an equation
+    /// (a muscle's equilibrium) solved again, in declaration order (each
+    /// with the states before it at their new values). At the defaults it
+    /// is [`Model::initial_states`].
+    pub fn initial_states_at(
+        &self,
+        params: &[f64],
+        q: &[f64],
+        u: &[f64],
+    ) -> Result<Vec<f64>, String> {
+        let mut z = self.initial_states();
+        let qd = vec![0.0; q.len()];
+        for i in 0..z.len() {
+            let Some(root) = &self.states[i].defined_by else {
+                continue;
+            };
+            let ev = Evaluator::new(&self.arena, &[root.residual]);
+            let mut zs = z.clone();
+            let found = bisect(
+                |zi| {
+                    zs[i] = zi;
+                    ev.eval(&Inputs {
+                        params,
+                        q,
+                        qd: &qd,
+                        qdd: &[],
+                        z: &zs,
+                        u,
+                    })[0]
+                },
+                root.bracket.0,
+                root.bracket.1,
+            );
+            z[i] = found.ok_or_else(|| {
+                format!(
+                    "{} has no solution in [{}, {}] at these parameters",
+                    root.what, root.bracket.0, root.bracket.1
+                )
+            })?;
+        }
+        Ok(z)
     }
 
     /// The inputs' default values.

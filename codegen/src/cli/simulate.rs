@@ -291,6 +291,14 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     for (i, v) in assignments(&a.speeds, &qnames, "speeds")? {
         x0[n + i] = v;
     }
+    // States defined by an equation (a muscle's equilibrium) are solved
+    // again at these parameters, coordinates and inputs.
+    if model.states.iter().any(|z| z.defined_by.is_some()) {
+        let z = model
+            .initial_states_at(&params, &x0[..n], &u0)
+            .map_err(|e| format!("at the initial state: {e}"))?;
+        x0[2 * n..].copy_from_slice(&z);
+    }
     // Declared constraints and a first evaluation, with the model's own words.
     model
         .evaluator()

@@ -407,6 +407,7 @@ impl Interp<'_> {
             state: State {
                 name: name.to_string(),
                 initial_value: initial,
+                defined_by: None,
             },
             rate: None,
             at,

@@ -13,7 +13,7 @@ use crate::expr::{ExprId, Inputs};
 use crate::mechanics::biomechanics::{
     self as bio, ACTIVATION_DEFAULTS, Curve, Formulation, MusculotendonParameters,
 };
-use crate::model::Constraint;
+use crate::model::{Constraint, InitialRoot, bisect};
 
 /// An activation model: its excitation input and how activation follows it.
 #[derive(Clone, Debug)]
@@ -457,10 +457,11 @@ impl Interp<'_> {
             a,
             own.as_ref().map(|((z, _), _)| *z),
         );
-        if let (Some(((_, i), _)), Some(rate)) = (&own, eqs.state_rate) {
+        if let (Some(((z, i), _)), Some(rate)) = (&own, eqs.state_rate) {
             self.sys.states[*i].rate = Some(rate);
-            let z0 = self.equilibrium(&m, *i, rate, &eqs)?;
+            let (z0, root) = self.equilibrium(&m, *z, *i, rate, &eqs)?;
             self.sys.states[*i].state.initial_value = z0;
+            self.sys.states[*i].state.defined_by = Some(root);
         }
         self.sys.path_forces.push((m.length, eqs.tendon_force));
         self.muscles.insert(
@@ -478,13 +479,16 @@ impl Interp<'_> {
     /// `.initial_fiber_length(…)`, else the equilibrium at the initial state
     /// (zero fiber velocity, as OpenSim's equilibrateMuscles): the root of
     /// the state's rate with the speeds at zero, at the defaults.
+    /// The equation is returned with the value, so that a caller changing
+    /// the parameters or the initial state solves it again.
     fn equilibrium(
         &mut self,
         m: &Muscle,
+        z_sym: ExprId,
         i: usize,
         rate: ExprId,
         eqs: &bio::MusculotendonEquations,
-    ) -> R<f64> {
+    ) -> R<(f64, InitialRoot)> {
         let params: Vec<f64> = self.sys.parameters.iter().map(|p| p.default).collect();
         let q: Vec<f64> = self
             .sys
@@ -520,16 +524,37 @@ impl Interp<'_> {
             [v[0], v[1]]
         };
         if let Some(l) = m.initial_fiber_length {
+            let what = format!("the state of `{}` with the fiber length {l}", m.name);
             return Ok(match m.formulation {
-                Formulation::FiberLengthExplicit => l / l_m_opt,
+                Formulation::FiberLengthExplicit => {
+                    // z·l_M_opt − l = 0.
+                    let a = &mut self.mech.arena;
+                    let lf = a.float(l);
+                    let zl = a.mul2(z_sym, m.parameters.optimal_fiber_length);
+                    let residual = a.sub(zl, lf);
+                    let root = InitialRoot {
+                        residual,
+                        bracket: (1e-9, 100.0),
+                        what,
+                    };
+                    (l / l_m_opt, root)
+                }
                 _ => {
                     // F̃_T whose fiber length is l: bisection on the fiber length.
-                    bisect(|f| at(f)[1] - l, 1e-9, 5.0).ok_or_else(|| {
+                    let z0 = bisect(|f| at(f)[1] - l, 1e-9, 5.0).ok_or_else(|| {
                         self.err(
                             m.span,
                             format!("no tendon force of `{}` gives the fiber length {l}", m.name),
                         )
-                    })?
+                    })?;
+                    let lf = self.mech.arena.float(l);
+                    let residual = self.mech.arena.sub(eqs.fiber_length, lf);
+                    let root = InitialRoot {
+                        residual,
+                        bracket: (1e-9, 5.0),
+                        what,
+                    };
+                    (z0, root)
                 }
             });
         }
@@ -537,7 +562,15 @@ impl Interp<'_> {
             Formulation::FiberLengthExplicit => (0.2, 2.0),
             _ => (1e-9, 5.0),
         };
-        bisect(|x| at(x)[0], lo, hi).ok_or_else(|| {
+        let root = InitialRoot {
+            residual: rate,
+            bracket: (lo, hi),
+            what: format!(
+                "the equilibrium of `{}` (a zero of its state's rate)",
+                m.name
+            ),
+        };
+        let z0 = bisect(|x| at(x)[0], lo, hi).ok_or_else(|| {
             self.err(
                 m.span,
                 format!(
@@ -546,47 +579,7 @@ impl Interp<'_> {
                     if m.formulation == Formulation::FiberLengthExplicit { "fiber length" } else { "tendon force" }
                 ),
             )
-        })
+        })?;
+        Ok((z0, root))
     }
-}
-
-/// A sign change of `f` in [lo, hi], by a scan then bisection.
-fn bisect(mut f: impl FnMut(f64) -> f64, lo: f64, hi: f64) -> Option<f64> {
-    let n = 400;
-    let mut prev: Option<(f64, f64)> = None;
-    for k in 0..=n {
-        let x = lo + (hi - lo) * k as f64 / n as f64;
-        let y = f(x);
-        if !y.is_finite() {
-            prev = None;
-            continue;
-        }
-        if y == 0.0 {
-            return Some(x);
-        }
-        if let Some((px, py)) = prev
-            && (py < 0.0) != (y < 0.0)
-        {
-            let (mut a, mut b, mut fa) = (px, x, py);
-            for _ in 0..200 {
-                let m = 0.5 * (a + b);
-                if m <= a || m >= b {
-                    break;
-                }
-                let fm = f(m);
-                if !fm.is_finite() {
-                    return None;
-                }
-                if (fm < 0.0) == (fa < 0.0) {
-                    a = m;
-                    fa = fm;
-                } else {
-                    b = m;
-                }
-            }
-            return Some(0.5 * (a + b));
-        }
-        prev = Some((x, y));
-    }
-    None
 }
