@@ -112,8 +112,10 @@ fn downstream_model(m: &sinew_codegen::Model, src: &str) {
     }
 }
 
-/// Writes rendered files to a fresh directory and checks the C with gcc's
-/// strictest C99 (`-Wall -Wextra -Wpedantic -Werror -fsyntax-only`).
+/// Writes rendered files to a fresh directory and compiles the C with gcc's
+/// strictest C99 (`-O1 -Wall -Wextra -Wpedantic -Werror -c`): the object
+/// code is built, not only the syntax checked, so that warnings only the
+/// optimizer's analyses raise are caught too.
 fn strict_gcc(name: &str, files: &[(&str, String)]) -> Result<(), String> {
     static DIRS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = DIRS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -129,8 +131,11 @@ fn strict_gcc(name: &str, files: &[(&str, String)]) -> Result<(), String> {
             "-Wextra",
             "-Wpedantic",
             "-Werror",
-            "-fsyntax-only",
+            "-O1",
+            "-c",
+            "-o",
         ])
+        .arg(dir.join(format!("{name}.o")))
         .arg(dir.join(format!("{name}.c")))
         .output()
         .expect("gcc runs");
@@ -665,10 +670,12 @@ fn dag_pow(x: f64, e: f64) -> f64 {
     if e == -0.5 {
         return 1.0 / x.sqrt();
     }
-    if (e * 2.0).fract() == 0.0 {
+    if e == e.trunc() {
+        return x.powf(e);
+    }
+    if (e * 2.0).fract() == 0.0 && (e * 2.0).abs() <= 64.0 {
         let n = (e * 2.0) as i32;
-        // (`abs` as in a release build: the evaluator's own panics in debug.)
-        let p = x.sqrt().powi(n.wrapping_abs());
+        let p = x.sqrt().powi(n.abs());
         return if n < 0 { 1.0 / p } else { p };
     }
     x.powf(e)
@@ -1765,14 +1772,21 @@ fn check_random_model(case: &RandomModel, tally: &mut Tally) -> Result<(), Strin
 
 #[test]
 fn random_expressions_evaluate_alike_in_the_dag_and_the_tape() {
-    use proptest::test_runner::{Config, TestCaseError, TestRunner};
+    use proptest::test_runner::{Config, TestCaseError, TestRng, TestRunner};
     let config = Config {
         cases: random_expression_cases(),
         source_file: Some(file!()),
         ..Config::default()
     };
     let total = std::cell::RefCell::new(Tally::default());
-    let mut runner = TestRunner::new(config);
+    // The same cases on every run (CI), unless SINEW_FUZZ_RANDOM is set for
+    // an exploring run with fresh ones.
+    let mut runner = if std::env::var_os("SINEW_FUZZ_RANDOM").is_some() {
+        TestRunner::new(config)
+    } else {
+        let rng = TestRng::deterministic_rng(config.rng_algorithm);
+        TestRunner::new_with_rng(config, rng)
+    };
     let result = runner.run(&random_model(), |case| {
         let mut t = Tally::default();
         check_random_model(&case, &mut t).map_err(TestCaseError::fail)?;
