@@ -599,7 +599,9 @@ fn piecewise_branches_raise_no_fp_exception_with_traps_enabled() {
     // (coordinates in [−π, π], q = 0 included); untaken, each would raise
     // an exception: log(0), 1/0, sqrt(−1), asin(2), acos(−3), exp(942).
     // Traps are on from prepare: `parameters` is never taken, and at b = 0
-    // its ln(b) and 1/b would trap there if they were left in prepare.
+    // its ln(b) and 1/b would trap there if they were left in prepare;
+    // `on_parameters` switches on b alone (never taken at b = 0), and its
+    // ln(q) would trap at q ≤ 0 if a parameter condition left it unguarded.
     let src = "fn branches() {
         let q = coordinate(0.5, 0.3);
         let p = coordinate(-0.2, 0.1);
@@ -607,6 +609,7 @@ fn piecewise_branches_raise_no_fp_exception_with_traps_enabled() {
         let b = parameter(0.0);
         kinetic_energy(q.dt().powi(2) + p.dt().powi(2));
         output(\"parameters\", piecewise(q > 10, q * ln(b) + 1 / b, q));
+        output(\"on_parameters\", piecewise(b > 0, ln(q) + ln(b), q) + piecewise(b > 0, 2 * ln(q), 1));
         let s = sqrt(q);
         output(\"shared\", piecewise(q > 0, s, 0) + piecewise(q > 0, 2 * s + 1, 1));
         output(\"logs\", piecewise(q > 0, ln(q) + 1 / q + q.powf(p), exp(q)));
@@ -634,15 +637,17 @@ fn piecewise_branches_raise_no_fp_exception_with_traps_enabled() {
     let want_inverse = 0.6f64.asin() + 0.3f64.acos() + 0.3f64.tan();
     let want_nested = (0.3f64 * 0.7).ln();
     let e2 = m.evaluate(&[2.0, 0.0], &[0.2, -0.4], &[0.0, 0.0]).unwrap();
-    assert!((e2.outputs[5] - 60f64.exp()).abs() <= 1e-14 * 60f64.exp());
-    assert!((e2.outputs[4] - (0.4f64.sqrt() / 0.2)).abs() <= 1e-14);
+    assert!((e2.outputs[6] - 60f64.exp()).abs() <= 1e-14 * 60f64.exp());
+    assert!((e2.outputs[5] - (0.4f64.sqrt() / 0.2)).abs() <= 1e-14);
     // Taken, the guarded parameter branch is the unguarded value.
     let e3 = m.evaluate(&[2.0, 3.0], &[11.0, 0.3], &[0.0, 0.0]).unwrap();
     assert!((e3.outputs[0] - (11.0 * 3f64.ln() + 1.0 / 3.0)).abs() <= 1e-13);
+    let want_on = 11f64.ln() + 3f64.ln() + 2.0 * 11f64.ln();
+    assert!((e3.outputs[1] - want_on).abs() <= 1e-13 * want_on);
     for (got, want) in [
-        (e.outputs[2], want_logs),
-        (e.outputs[3], want_inverse),
-        (e.outputs[4], want_nested),
+        (e.outputs[3], want_logs),
+        (e.outputs[4], want_inverse),
+        (e.outputs[5], want_nested),
     ] {
         assert!(
             (got - want).abs() <= 1e-14 * want.abs().max(1.0),

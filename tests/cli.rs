@@ -1209,3 +1209,51 @@ fn simulate_starts_a_muscle_in_equilibrium_where_it_is_told_to_start() {
     assert!(rate.abs() < 1e-6, "fiber rate {rate} at the start");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// SIGTERM (as SIGINT) stops a run at its next step: a one-line error, exit
+/// 1, and no CSV, temporary or final, left behind (before, the temporary
+/// file of a killed run stayed, 88 MB in the reviewer's probe).
+#[cfg(unix)]
+#[test]
+fn an_interrupted_simulation_leaves_nothing_behind() {
+    let dir = temp_dir("interrupted");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args([
+            "simulate",
+            "examples/models/sphere_muscle.rs",
+            "--t-end",
+            "1e5",
+            "--dt-out",
+            "0.01",
+            "--max-steps",
+            "100000000",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .current_dir(support::root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Until the run is under way (its temporary CSV exists).
+    let started = std::time::Instant::now();
+    while std::fs::read_dir(&dir).map_or(true, |mut d| d.next().is_none()) {
+        assert!(started.elapsed().as_secs() < 60, "the run never started");
+        assert!(child.try_wait().unwrap().is_none(), "sinew ended early");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    // SAFETY: a signal to our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.starts_with("sinew: error: interrupted"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    let _ = std::fs::remove_dir_all(dir);
+}

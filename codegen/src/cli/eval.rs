@@ -96,11 +96,12 @@ fn eval_line(
     let n = model.nq();
     let q = numbers(obj.get("q"), "q", n)?;
     let qd = numbers(obj.get("qd"), "qd", n)?;
-    // First-order states and inputs default to the initial values and the
-    // input defaults.
-    let z = match obj.get("z") {
-        None => model.initial_states(),
-        v => numbers_of(v, "z", model.nz(), "first-order states")?,
+    // First-order states default to the initial ones at this line's
+    // parameters, coordinates and inputs (those defined by an equation, a
+    // muscle's equilibrium, solved there), inputs to their defaults.
+    let z_given = match obj.get("z") {
+        None => None,
+        v => Some(numbers_of(v, "z", model.nz(), "first-order states")?),
     };
     let u = match obj.get("u") {
         None => model.default_inputs(),
@@ -124,6 +125,10 @@ fn eval_line(
                 .ok_or_else(|| format!("parameter \"{name}\" must be a number"))?;
         }
     }
+    let z = match z_given {
+        Some(z) => z,
+        None => model.initial_states_at(&params, &q, &u)?,
+    };
     let e = ev
         .evaluate_with(&params, &q, &qd, &z, &u)
         .map_err(|e| e.to_string())?;

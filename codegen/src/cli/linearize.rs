@@ -265,6 +265,17 @@ fn linearize(model: &Model, a: &Args) -> Result<(), String> {
     for (i, v) in assignments(&a.input, &unames, "input")? {
         u[i] = v;
     }
+    // States defined by an equation (a muscle's equilibrium) are solved at
+    // this state, parameters and inputs; --states still has the last word.
+    if model.states.iter().any(|z| z.defined_by.is_some()) {
+        let z = model
+            .initial_states_at(&params, &x[..n], &u)
+            .map_err(|e| format!("at the state: {e}"))?;
+        x[2 * n..].copy_from_slice(&z);
+        for (i, v) in assignments(&a.states, &znames, "states")? {
+            x[2 * n + i] = v;
+        }
+    }
     let mut d = Derivatives::new(model);
     d.prepare(&params)?;
     let newton = if a.equilibrium {

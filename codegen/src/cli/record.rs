@@ -42,6 +42,11 @@ impl Kept {
             self.last = None;
             if self.t.len() >= KEPT {
                 self.halve();
+                // The newest may be among those dropped: keep it as the
+                // last, so the plots still end at the run's last sample.
+                if self.t.last() != Some(&t) {
+                    self.last = Some((t, x.to_vec(), y.to_vec(), e));
+                }
             }
         } else {
             self.last = Some((t, x.to_vec(), y.to_vec(), e));
@@ -88,7 +93,6 @@ pub(super) struct Recorder<'a> {
     path: PathBuf,
     drift: integrate::Drift,
     pub kept: Kept,
-    samples: usize,
     /// Why the last sample was refused; the run stops there.
     pub error: Option<String>,
 }
@@ -132,7 +136,6 @@ impl<'a> Recorder<'a> {
             path: path.to_path_buf(),
             drift: integrate::Drift::default(),
             kept: Kept::default(),
-            samples: 0,
             error: None,
         })
     }
@@ -153,7 +156,6 @@ impl<'a> Recorder<'a> {
         integrate::write_csv_row(&mut self.csv, t, x, &self.extra)
             .map_err(|e| format!("{}: {e}", self.path.display()))?;
         self.kept.push(t, x, &self.y, e);
-        self.samples += 1;
         Ok(())
     }
 
@@ -165,7 +167,7 @@ impl<'a> Recorder<'a> {
     /// Flushes the CSV and moves it into place; the kept samples are
     /// returned for the plots. Without this (an error, an interrupt) the
     /// temporary file is removed and nothing is left as if complete.
-    pub(super) fn finish(mut self) -> Result<(Kept, usize), String> {
+    pub(super) fn finish(mut self) -> Result<Kept, String> {
         let err = |e: std::io::Error| format!("{}: {e}", self.path.display());
         let tmp = self
             .csv
@@ -175,7 +177,7 @@ impl<'a> Recorder<'a> {
         tmp.persist(&self.path)
             .map_err(|e| format!("{}: {}", self.path.display(), e.error))?;
         self.kept.finish();
-        Ok((self.kept, self.samples))
+        Ok(self.kept)
     }
 }
 
@@ -192,6 +194,38 @@ impl integrate::Samples for Recorder<'_> {
             }
         }
     }
+}
+
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+#[cfg(unix)]
+extern "C" fn on_interrupt(sig: libc::c_int) {
+    INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
+    // A second signal ends the process at once, as usual.
+    // SAFETY: signal() is async-signal-safe.
+    unsafe {
+        libc::signal(sig, libc::SIG_DFL);
+    }
+}
+
+/// From here on SIGINT and SIGTERM stop the run at its next step instead
+/// of killing the process, so the temporary CSV is removed as for any
+/// other failure and nothing half-written is left.
+pub(super) fn catch_interrupts() {
+    #[cfg(unix)]
+    {
+        let handler = on_interrupt as extern "C" fn(libc::c_int);
+        // SAFETY: the handler only stores to an atomic and resets itself.
+        unsafe {
+            libc::signal(libc::SIGINT, handler as libc::sighandler_t);
+            libc::signal(libc::SIGTERM, handler as libc::sighandler_t);
+        }
+    }
+}
+
+/// Whether SIGINT or SIGTERM arrived since [`catch_interrupts`].
+pub(super) fn interrupted() -> bool {
+    INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 /// The bytes a CSV of `samples` lines of `columns` numbers may take (about
@@ -240,6 +274,26 @@ mod tests {
         let gaps: Vec<f64> = k.t.windows(2).map(|w| w[1] - w[0]).collect();
         let g = gaps[0];
         assert!(gaps[..gaps.len() - 1].iter().all(|&d| d == g), "uneven");
+    }
+
+    #[test]
+    fn the_kept_samples_end_at_the_last_one_whenever_the_run_ends() {
+        for n in [
+            KEPT - 1,
+            KEPT,
+            KEPT + 1,
+            2 * KEPT - 1,
+            2 * KEPT,
+            2 * KEPT + 1,
+        ] {
+            let mut k = Kept::default();
+            for i in 0..n {
+                k.push(i as f64, &[i as f64], &[], 0.0);
+            }
+            k.finish();
+            assert_eq!(*k.t.last().unwrap(), (n - 1) as f64, "{n} samples");
+            assert!(k.t.windows(2).all(|w| w[0] < w[1]), "{n} samples");
+        }
     }
 
     #[test]

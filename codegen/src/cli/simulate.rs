@@ -364,6 +364,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         super::record::Recorder::new(&path, &names, &extra_names, &fns, &c, &inputs, program.ny)?;
     let mut traj = integrate::Grid::new(x0.len(), a.dt_out, a.t_end);
     traj.start(&x0, &mut rec);
+    super::record::catch_interrupts();
     let mut events = 0usize;
     let started = Instant::now();
     let mut progress = Progress::new(a.t_end, started);
@@ -383,6 +384,9 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 let mut event: Option<(f64, Vec<f64>, f64)> = None;
                 switches.reset(t, &x);
                 let sample = |step: &integrate::DenseStep, x1: &[f64]| {
+                    if super::record::interrupted() {
+                        return integrate::Flow::Stop;
+                    }
                     progress.update(step.t1());
                     match switches.crossing(step, x1) {
                         Some(te) => {
@@ -434,6 +438,9 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 ));
             }
             integrate::rk4(rhs, 0.0, &x0, a.t_end, h, |t, x| {
+                if super::record::interrupted() {
+                    return integrate::Flow::Stop;
+                }
                 progress.update(t);
                 traj.record(t, x, &mut rec)
             })
@@ -469,6 +476,12 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     let wall = started.elapsed();
     progress.finish();
 
+    if super::record::interrupted() {
+        return Err(format!(
+            "interrupted at sample {} (nothing written)",
+            traj.taken()
+        ));
+    }
     if let Some(e) = rec.error.take() {
         return Err(e);
     }
@@ -480,7 +493,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         ));
     }
     let drift = rec.drift();
-    let (kept, _) = rec.finish()?;
+    let kept = rec.finish()?;
     let coords: Vec<super::plots::Curve<'_>> = qnames
         .iter()
         .enumerate()
@@ -744,6 +757,9 @@ fn bdf(
     };
     let mut prev: Option<(f64, Vec<f64>)> = None;
     let observe = |t: f64, x: &[f64]| {
+        if super::record::interrupted() {
+            return integrate::Flow::Stop;
+        }
         progress.update(t);
         let flow = match &prev {
             Some((t0, x_0)) => traj.sample_linear(*t0, x_0, t, x, rec),

@@ -109,6 +109,14 @@ fn sweep(model: &Model, a: &Args) -> Result<(), String> {
     for s in 0..=a.steps {
         let x = a.from + (a.to - a.from) * s as f64 / a.steps as f64;
         q[k] = x;
+        // A muscle's equilibrium state follows the swept coordinate.
+        let z = if model.states.iter().any(|z| z.defined_by.is_some()) {
+            model
+                .initial_states_at(&params, &q, &u)
+                .map_err(|e| format!("at {} = {x}: {e}", a.coordinate))?
+        } else {
+            z.clone()
+        };
         let y = ev.eval(&Inputs {
             params: &params,
             q: &q,

@@ -322,13 +322,13 @@ impl Arena {
         self.as_num(e).is_some_and(Num::is_zero)
     }
 
-    /// True when `e` contains no coordinate, speed, acceleration, state or
-    /// input: its value is fixed by the parameters alone.
     /// True when `e` contains no symbol at all (a constant such as √2).
     pub fn is_constant(&self, e: ExprId) -> bool {
         self.is_parameter_only(e) && self.deps[e.index()].param == 0
     }
 
+    /// True when `e` contains no coordinate, speed, acceleration, state or
+    /// input: its value is fixed by the parameters alone.
     pub fn is_parameter_only(&self, e: ExprId) -> bool {
         let d = self.deps[e.index()];
         d.coord == 0 && d.speed == 0 && d.accel == 0 && d.state == 0 && d.input == 0

@@ -43,9 +43,11 @@ impl Arena {
     /// same value; where it is not, straight-line code that computes it
     /// anyway raises no FP exception (no log(0), sqrt(−1), 1/0 or overflow).
     /// Parameter-only arguments are guarded too (a parameter set may make
-    /// the untaken branch undefined, and prepare would then trap), which
-    /// moves them from prepare to the step functions; only constants, and
-    /// branches of a condition on parameters alone, are left as they are.
+    /// the untaken branch undefined, and prepare would then trap): under a
+    /// state-dependent condition that moves them from prepare to the step
+    /// functions; under a condition on parameters alone the guarded select
+    /// is parameter-only and stays in prepare. Only plain numbers are left
+    /// as they are.
     pub fn guard_branch(&mut self, cond: ExprId, e: ExprId, when_positive: bool) -> ExprId {
         let mut done: HashMap<ExprId, ExprId> = HashMap::new();
         let one = self.one();
@@ -53,7 +55,7 @@ impl Arena {
         for n in self.reachable(&[e]) {
             let get = |x: &ExprId| done[x];
             let guard = |a: &mut Arena, x: ExprId, safe: ExprId| -> ExprId {
-                if a.as_num(x).is_some() || a.is_parameter_only(cond) {
+                if a.as_num(x).is_some() {
                     x
                 } else if when_positive {
                     a.select(cond, x, safe)
