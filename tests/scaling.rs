@@ -63,8 +63,8 @@ fn rhs_ops(src: &str) -> usize {
 
 #[test]
 fn recursive_chains_stay_within_their_operation_bounds() {
-    // Lagrange's method gives 33,656 rhs operations at N = 12 and 199,566
-    // at N = 20 for the planar chain, 73,707 for the 3-D one at N = 12
+    // Lagrange's method gives 33,861 rhs operations at N = 12 and 200,075
+    // at N = 20 for the planar chain, 77,406 for the 3-D one at N = 12
     // (`cargo bench -p sinew-codegen --bench derive -- derive/`).
     use sinew_codegen::samples::{n_link_chain, spatial_chain};
     let planar12 = rhs_ops(&n_link_chain(12));
@@ -90,25 +90,25 @@ fn recursive_chains_stay_within_their_operation_bounds() {
 fn big_models_have_bounded_generated_code() {
     use sinew_codegen::optimize::{DerivativeStatus, Program};
     // (model, bound on the C's bytes, bound on the arena's peak heap):
-    // about 30 % over what they measure (README, "Big models").
+    // about 30 % over what they measured when set (README, "Big models").
     for (name, src, bound, arena_bound) in [
         (
             "planar 20",
             sinew_codegen::samples::n_link_chain(20),
             230_000,
-            2_500_000,
+            1_300_000,
         ),
         (
             "spatial 20",
             sinew_codegen::samples::spatial_chain(20),
             580_000,
-            9_400_000,
+            5_000_000,
         ),
         (
             "planar 30",
             sinew_codegen::samples::n_link_chain(30),
             460_000,
-            4_400_000,
+            2_300_000,
         ),
     ] {
         let m = sinew_codegen::parse_model(&src, "chain.rs").unwrap();
