@@ -1991,3 +1991,37 @@ fn factoring_under_a_power_does_not_turn_a_zero_into_nan() {
     let (dag, tape) = output_both_ways(&derive(&one_output(y)), &[1e-300, 0.0]);
     assert_eq!((dag, tape), (0.0, Some(0.0)), "{y} at q = 1e-300, s = 0");
 }
+
+#[test]
+fn factoring_leaves_sums_with_extreme_coefficients_alone() {
+    // Regression (found by the random expressions with fresh seeds): taking
+    // q out of 1e308·q·(q + s) + 1e308·q·(s + 1) made q·(1e308·(q + s) +
+    // 1e308·(s + 1)), so the program computed 1e308·1.7 = ∞ and then 0·∞ =
+    // NaN at q = 0 where the model is 0, and ∞ at q = s = 0.6 where the
+    // model is −1.68e308.
+    let src = "fn random_expression() {
+    let q = coordinate(0.3, 0.1);
+    let s = coordinate(-0.2, 0.0);
+    let k = parameter(1.5);
+    kinetic_energy(1 * q.dt().powi(2) / 2 + s.dt().powi(2) / 2);
+    potential_energy(((1e308 * (q + s) * q * (s + 1)) + q + q + q + q + q + q + q));
+    generalized_force(s, (q + q + q + q + q + q + q + q));
+    output(\"y\", (q + q + q + q + q + q + q + q));
+    output(\"v\", ((1e308 * (q + s) * q * (s + 1)) + q + q + q + q + q + q + q));
+}";
+    let m = sinew_codegen::parse_model(src, "extreme.rs").unwrap();
+    let p =
+        sinew_codegen::optimize::Program::build_with(&m, sinew_codegen::optimize::Derivatives::Off);
+    let tape = Tape::new(&p);
+    let ev = m.evaluator();
+    let mut t = Tally::default();
+    for (q, s, qd, sd) in [
+        (0.0, 0.7, 0.7, -1.3),
+        (0.6, 0.6, 0.0, 0.0),
+        (-1.3, 0.0, -2.0, 0.4),
+    ] {
+        compare_dag_and_tape(&m, &ev, &tape, &[1.5], &[q, s], &[qd, sd], src, &mut t)
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+    assert!(t.agreed >= 20, "{t:?}");
+}

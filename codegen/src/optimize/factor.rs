@@ -111,6 +111,12 @@ fn factor_one(a: &mut Arena, terms: &[ExprId]) -> ExprId {
         return sum;
     };
     let parts: Vec<(Num, Vec<(ExprId, ExprId)>)> = ts.iter().map(|&t| split(a, t)).collect();
+    // Coefficients near the ends of the f64 range (1e308·q·x + 1e308·q·y)
+    // are left alone: taking q out multiplies 1e308 by the rest first,
+    // which can overflow where the model's 1e308·q did not (q = 0).
+    if parts.iter().any(|(c, _)| extreme(*c)) {
+        return sum;
+    }
     // The coefficient: gcd of the numerators over the lcm of the denominators.
     let mut g: Option<(i64, i64)> = None;
     for (c, _) in &parts {
@@ -189,6 +195,13 @@ fn factor_one(a: &mut Arena, terms: &[ExprId]) -> ExprId {
     let reduced: Vec<ExprId> = ts.iter().map(|&t| a.mul2(t, inv)).collect();
     let inner = partial(a, reduced, 0);
     a.mul2(divisor, inner)
+}
+
+/// A coefficient whose product with an ordinary value may leave the f64
+/// range: beyond 2^±500.
+fn extreme(c: Num) -> bool {
+    let v = c.to_f64().abs();
+    v != 0.0 && !(1e-150..=1e150).contains(&v)
 }
 
 /// Greedy factoring of a factor shared by some of the terms:
