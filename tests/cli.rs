@@ -260,6 +260,10 @@ fn simulate_reports_bad_input_in_one_line() {
             "more than --max-csv-gb 0.01",
         ),
         (vec!["--max-csv-gb=-1"], "--max-csv-gb must be positive"),
+        (
+            vec!["--t-end", "1e5", "--dt-out", "1e-6"],
+            "more than --max-csv-gb",
+        ),
         (vec!["--rtol", "0"], "--rtol must be positive"),
         (vec!["--rtol", "nan"], "--rtol must be positive"),
         (vec!["--atol=-1"], "--atol must be zero or positive"),
@@ -280,8 +284,30 @@ fn simulate_reports_bad_input_in_one_line() {
             err.starts_with("sinew: error: ") && err.contains(says),
             "{args:?}: {err}"
         );
+        // Refused before the run (its output folder not even made), or
+        // failed in it: either way nothing is left in the folder.
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .map(|d| d.map(|e| e.unwrap().file_name()).collect())
+            .unwrap_or_default();
+        assert!(left.is_empty(), "{args:?} left {left:?}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
-    let _ = std::fs::remove_dir_all(dir);
+    // The output's size is checked before its folder is made.
+    let (code, _, _) = sinew(
+        &[
+            "simulate",
+            "examples/models/sphere_muscle.rs",
+            "--out",
+            d,
+            "--t-end",
+            "1e5",
+            "--dt-out",
+            "1e-6",
+        ],
+        "",
+    );
+    assert_eq!(code, 1);
+    assert!(!dir.exists(), "a refused run created {}", dir.display());
 }
 
 /// Runs `sinew` with output to files and returns (exit code, peak resident

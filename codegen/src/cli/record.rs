@@ -235,13 +235,16 @@ pub(super) fn estimated_bytes(samples: f64, columns: usize) -> f64 {
     samples * (columns as f64 * 24.0 + 1.0)
 }
 
-/// The bytes free to an unprivileged writer on the file system of `dir`
+/// The bytes free to an unprivileged writer on the file system that `dir`
+/// is (or will be, once created) on: that of its nearest existing ancestor
 /// (None where it cannot be asked).
 pub(super) fn free_bytes(dir: &Path) -> Option<f64> {
+    let absolute = std::path::absolute(dir).ok()?;
+    let existing = absolute.ancestors().find(|p| p.exists())?;
     #[cfg(unix)]
     {
         use std::os::unix::ffi::OsStrExt;
-        let path = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+        let path = std::ffi::CString::new(existing.as_os_str().as_bytes()).ok()?;
         // SAFETY: statvfs writes into the zeroed struct it is given and
         // reads the NUL-terminated path, which outlives the call.
         let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
@@ -250,7 +253,7 @@ pub(super) fn free_bytes(dir: &Path) -> Option<f64> {
     }
     #[cfg(not(unix))]
     {
-        let _ = dir;
+        let _ = existing;
         None
     }
 }
@@ -298,9 +301,12 @@ mod tests {
 
     #[test]
     fn free_bytes_of_the_temporary_directory_is_known() {
-        let free = free_bytes(&std::env::temp_dir());
+        let tmp = std::env::temp_dir();
+        let free = free_bytes(&tmp);
         #[cfg(unix)]
         assert!(free.is_some_and(|b| b > 0.0));
-        let _ = free;
+        // A folder not created yet is on its parent's file system.
+        let later = free_bytes(&tmp.join("sinew-not-yet").join("deeper"));
+        assert_eq!(later.is_some(), free.is_some());
     }
 }

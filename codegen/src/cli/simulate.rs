@@ -256,6 +256,12 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     if a.max_steps == 0 {
         return Err("--max-steps must be at least 1".into());
     }
+    if !["dop853", "dopri5", "rk4", "bdf"].contains(&a.method.as_str()) {
+        return Err(format!(
+            "--method must be dop853, dopri5, rk4 or bdf, not `{}`",
+            a.method
+        ));
+    }
     if !(a.rtol > 0.0 && a.rtol.is_finite()) {
         return Err(format!(
             "--rtol must be positive and finite, got {}",
@@ -351,7 +357,6 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
         .as_ref()
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("sinew-out").join(&model.name));
-    std::fs::create_dir_all(&dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
     let path = dir.join("trajectory.csv");
     let speed_names: Vec<String> = qnames.iter().map(|q| format!("{q}_dot")).collect();
     let mut names: Vec<&str> = qnames.iter().map(String::as_str).collect();
@@ -359,7 +364,9 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
     names.extend(model.states.iter().map(|z| z.name.as_str()));
     let mut extra_names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
     extra_names.push("energy");
+    // Refused before anything is created.
     check_output_size(a, &dir, names.len() + extra_names.len() + 1)?;
+    std::fs::create_dir_all(&dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
     let mut rec =
         super::record::Recorder::new(&path, &names, &extra_names, &fns, &c, &inputs, program.ny)?;
     let mut traj = integrate::Grid::new(x0.len(), a.dt_out, a.t_end);
