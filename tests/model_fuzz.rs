@@ -656,31 +656,6 @@ impl Tally {
     }
 }
 
-/// `x^e` as the DAG's evaluator computes it (`expr::eval::pow`, which is not
-/// public): integer powers by multiplication, halves by sqrt.
-fn dag_pow(x: f64, e: f64) -> f64 {
-    if e == e.trunc() && e.abs() <= 64.0 {
-        let n = e as i32;
-        let p = x.powi(n.abs());
-        return if n < 0 { 1.0 / p } else { p };
-    }
-    if e == 0.5 {
-        return x.sqrt();
-    }
-    if e == -0.5 {
-        return 1.0 / x.sqrt();
-    }
-    if e == e.trunc() {
-        return x.powf(e);
-    }
-    if (e * 2.0).fract() == 0.0 && (e * 2.0).abs() <= 64.0 {
-        let n = (e * 2.0) as i32;
-        let p = x.sqrt().powi(n.abs());
-        return if n < 0 { 1.0 / p } else { p };
-    }
-    x.powf(e)
-}
-
 /// The DAG's values of `roots`, each with a first-order bound on the
 /// rounding error of computing it in that form: infinite where the value is
 /// undetermined (see above), 0 for a non-finite value that is certain (a
@@ -772,7 +747,7 @@ fn bounded_values(
             }
             Node::Pow(_, x) => {
                 let ((a, ea), (y, ey)) = (ops[0], ops[1]);
-                let v = dag_pow(a, y);
+                let v = sinew_codegen::expr::pow(a, y);
                 // The evaluator's shortcuts (powi, √) against powf.
                 let want = a.powf(y);
                 // (x⁻ⁿ as 1/xⁿ loses what falls below the normal range.)
@@ -812,11 +787,11 @@ fn bounded_values(
                 // within the tape's allowance: a domain boundary inside).
                 let mut corner_nan = false;
                 for (da, dy) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
-                    let w = dag_pow(a + da * ea, y + dy * ey);
+                    let w = sinew_codegen::expr::pow(a + da * ea, y + dy * ey);
                     if w.is_finite() && v.is_finite() {
                         e = e.max((w - v).abs());
                     }
-                    let far = dag_pow(a + da * BOUNDS * ea, y + dy * BOUNDS * ey);
+                    let far = sinew_codegen::expr::pow(a + da * BOUNDS * ea, y + dy * BOUNDS * ey);
                     corner_nan |= far.is_nan() != v.is_nan();
                 }
                 e += steps * (U * v.abs() + ETA);

@@ -100,8 +100,9 @@ impl Evaluator {
     }
 }
 
-/// `x^e` with the exact forms the generated code uses: integer powers by
-/// multiplication, halves by sqrt.
+/// `x^e` with the exact forms the generated code uses: whole powers up to
+/// the 64th by multiplication, halves up to ±32 by sqrt, powf beyond (the
+/// tape's and the emitters' lowering follows the same bounds).
 pub fn pow(x: f64, e: f64) -> f64 {
     if e == e.trunc() && e.abs() <= 64.0 {
         let n = e as i32;

@@ -21,7 +21,7 @@ mod subst;
 
 use std::collections::HashMap;
 
-pub use eval::{Evaluator, Inputs};
+pub use eval::{Evaluator, Inputs, pow};
 pub use number::{Num, Rational};
 pub use print::{Notation, SharedPrint};
 

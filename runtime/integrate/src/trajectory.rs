@@ -318,15 +318,18 @@ mod tests {
     use super::*;
     use crate::{Options, dop853};
 
+    /// x'' = −x as a first-order system.
+    fn oscillator(_t: f64, x: &[f64], d: &mut [f64]) -> Result<(), ()> {
+        d[0] = x[1];
+        d[1] = -x[0];
+        Ok(())
+    }
+
     #[test]
     fn samples_the_grid_from_the_dense_output() {
         let mut tr = Trajectory::new(&[1.0, 0.0], 0.25, 2.0);
         dop853(
-            |_t, x: &[f64], d: &mut [f64]| {
-                d[0] = x[1];
-                d[1] = -x[0];
-                Ok::<(), ()>(())
-            },
+            oscillator,
             0.0,
             &[1.0, 0.0],
             2.0,
@@ -383,11 +386,7 @@ mod tests {
             grid.start(&[1.0, 0.0], &mut sink);
             let mut steps = 0;
             dop853(
-                |_t, x: &[f64], d: &mut [f64]| {
-                    d[0] = x[1];
-                    d[1] = -x[0];
-                    Ok::<(), ()>(())
-                },
+                oscillator,
                 0.0,
                 &[1.0, 0.0],
                 20.0,
