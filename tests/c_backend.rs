@@ -9,28 +9,7 @@ use std::process::Command;
 use sinew_codegen::builder::render;
 use sinew_codegen::optimize::Program;
 
-fn have(tool: &str) -> bool {
-    Command::new(tool)
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
-/// Whether to build with clang too. Missing clang is a failure unless
-/// `SINEW_NO_CLANG=1` says it could not be installed (.ci/run installs it
-/// and sets that, with a message, only when the install fails).
-fn clang_available() -> bool {
-    if have("clang") {
-        return true;
-    }
-    if std::env::var_os("SINEW_NO_CLANG").is_some_and(|v| v == "1") {
-        eprintln!("warning: clang is not installed; its builds are skipped (SINEW_NO_CLANG=1)");
-        return false;
-    }
-    panic!(
-        "clang is not installed: install Debian's `clang`, or set SINEW_NO_CLANG=1 to skip its builds visibly"
-    );
-}
+use support::clang_available;
 
 /// Declarations and calls of the derivative functions (when the program has
 /// them), for the harnesses: `x`, `xd`, `u`, `c` and `rc` are in scope.
@@ -790,8 +769,11 @@ fn the_generated_c_has_no_mutable_global_state_and_threads_agree() {
         let program = Program::build(&model);
         let (_, c) = sinew_codegen::emit::c::emit(&program);
         for line in c.lines().filter(|l| l.trim_start().starts_with("static ")) {
+            // Constant tables and functions (a definition's line ends in
+            // its opening brace); nothing else may be static.
+            let function = line.contains('(') && line.trim_end().ends_with(") {");
             assert!(
-                line.contains("static const ") || line.contains("static inline "),
+                line.contains("static const ") || function,
                 "{name}: mutable static state: {line}"
             );
         }

@@ -326,7 +326,7 @@ fn the_system_trait_mirrors_the_inherent_functions() {
         Err(sinew::Error::WrongLength)
     );
     // SAFETY: no arguments.
-    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 4);
+    assert_eq!(unsafe { c::sphere_muscle_abi_version() }, 5);
 }
 
 #[test]
@@ -695,4 +695,73 @@ fn piecewise_non_strict_conditions_take_the_true_branch_at_equality() {
             .unwrap();
         assert_eq!(y, want, "tape at q = {q}");
     }
+}
+
+/// 37 states near the initial one through `rhs_batch` and one by one: the
+/// same bits; then state 29 made NaN: the batch names it, with the error
+/// `rhs` gives, and the states before it are written.
+macro_rules! batch_agrees {
+    ($ty:ty) => {{
+        type M = $ty;
+        const N: usize = 37;
+        let c = M::prepare(&M::DEFAULTS);
+        let mut x = vec![0.0; M::NX * N];
+        let mut u = vec![0.0; M::NU * N];
+        for k in 0..N {
+            for (i, x0) in M::INITIAL_STATE.iter().enumerate() {
+                x[i * N + k] = x0 + 0.02 * (1.3 * k as f64 + 0.7 * i as f64).sin();
+            }
+            for (i, u0) in M::INPUT_DEFAULTS.iter().enumerate() {
+                u[i * N + k] = u0 + 0.1 * (0.9 * k as f64 + i as f64).cos();
+            }
+        }
+        let one = |x: &[f64], k: usize| {
+            let xs: [f64; M::NX] = std::array::from_fn(|i| x[i * N + k]);
+            let us: [f64; M::NU] = std::array::from_fn(|i| u[i * N + k]);
+            M::rhs(0.0, &xs, &us, &c)
+        };
+        let mut xdot = vec![0.0; M::NX * N];
+        M::rhs_batch(0.0, &x, &u, &c, &mut xdot).unwrap();
+        for k in 0..N {
+            let want = one(&x, k).unwrap();
+            for i in 0..M::NX {
+                assert_eq!(
+                    xdot[i * N + k].to_bits(),
+                    want[i].to_bits(),
+                    "{} state {k}",
+                    M::NAME
+                );
+            }
+        }
+        x[(M::NX - 1) * N + 29] = f64::NAN;
+        let mut xdot = vec![0.0; M::NX * N];
+        let err = M::rhs_batch(0.0, &x, &u, &c, &mut xdot).unwrap_err();
+        assert_eq!(err.state, 29, "{}", M::NAME);
+        assert_eq!(Err(err.error), one(&x, 29), "{}", M::NAME);
+        for k in 0..29 {
+            let want = one(&x, k).unwrap();
+            assert_eq!(
+                xdot[(M::NX - 1) * N + k].to_bits(),
+                want[M::NX - 1].to_bits()
+            );
+        }
+        let short = M::rhs_batch(0.0, &x[1..], &u, &c, &mut xdot).unwrap_err();
+        assert_eq!(short.error, sinew::Error::WrongLength);
+    }};
+}
+
+#[test]
+fn the_rust_batch_gives_every_state_the_bits_of_the_one_state_rhs() {
+    use sinew_examples::*;
+    batch_agrees!(SphereMuscle);
+    batch_agrees!(sphere_muscle_libm::SphereMuscle);
+    batch_agrees!(DoublePendulum);
+    batch_agrees!(CylinderMuscle);
+    batch_agrees!(RigidBody3d);
+    batch_agrees!(kitchen_sink::KitchenSink);
+    batch_agrees!(spring::Spring);
+    batch_agrees!(elbow_wrap::ElbowWrap);
+    batch_agrees!(sphere_muscle_wrapped::SphereMuscleWrapped);
+    batch_agrees!(driven_pendulum::DrivenPendulum);
+    batch_agrees!(elbow_muscles::ElbowMuscles);
 }

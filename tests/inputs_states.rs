@@ -100,7 +100,7 @@ fn the_generated_functions_take_the_inputs_and_extend_the_state() {
         "#define ACT_NX 4",
         "#define ACT_Z_a 0",
         "#define ACT_U_e 1",
-        "#define ACT_ABI_VERSION 4u",
+        "#define ACT_ABI_VERSION 5u",
         "int act_rhs(double t, const double *ACT_RESTRICT x, const double *ACT_RESTRICT u,",
     ] {
         assert!(h.contains(needle), "the header lacks `{needle}`:\n{h}");

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use std::path::PathBuf;
+use std::process::Command;
 
 /// The repository root (tests live in the top-level tests/ folder).
 pub fn root() -> PathBuf {
@@ -126,4 +127,28 @@ pub fn random_tree(seed: u64) -> String {
     s += &format!("    torque({}, -0.1 * N.z);\n", links[1].0);
     s += "    output(L);\n}\n";
     s
+}
+
+/// Whether `tool --version` runs.
+pub fn have(tool: &str) -> bool {
+    Command::new(tool)
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// Whether to build with clang too. Missing clang is a failure unless
+/// `SINEW_NO_CLANG=1` says it could not be installed (.ci/run installs it
+/// and sets that, with a message, only when the install fails).
+pub fn clang_available() -> bool {
+    if have("clang") {
+        return true;
+    }
+    if std::env::var_os("SINEW_NO_CLANG").is_some_and(|v| v == "1") {
+        eprintln!("warning: clang is not installed; its builds are skipped (SINEW_NO_CLANG=1)");
+        return false;
+    }
+    panic!(
+        "clang is not installed: install Debian's `clang`, or set SINEW_NO_CLANG=1 to skip its builds visibly"
+    );
 }

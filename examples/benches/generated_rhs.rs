@@ -117,5 +117,63 @@ fn wrapped(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, rhs, wrapped);
+/// The batched rhs on the same 1024 states in structure-of-arrays layout,
+/// in Rust and in the C that build.rs compiled (cc's flags: -O3 here,
+/// nothing target-specific), against the one-state C rhs on them.
+fn batch(c: &mut Criterion) {
+    let xs = ring();
+    let n = xs.len();
+    let soa: Vec<f64> = (0..4).flat_map(|i| xs.iter().map(move |x| x[i])).collect();
+    let consts = SphereMuscle::prepare(&SphereMuscle::DEFAULTS);
+    let mut xdot = vec![0.0; 4 * n];
+    c.bench_function("sphere_muscle/rhs_batch (1024 states)", |b| {
+        b.iter(|| {
+            SphereMuscle::rhs_batch(0.0, std::hint::black_box(&soa), &[], &consts, &mut xdot)
+                .unwrap();
+            xdot[2 * n] + xdot[4 * n - 1]
+        })
+    });
+    c.bench_function("sphere_muscle/C rhs_batch (1024 states)", |b| {
+        b.iter(|| {
+            let mut failed = 0usize;
+            // SAFETY: the arrays have the lengths the header asks for.
+            let rc = unsafe {
+                sinew_examples::c::sphere_muscle_rhs_batch(
+                    n,
+                    0.0,
+                    std::hint::black_box(soa.as_ptr()),
+                    std::ptr::null(),
+                    consts.as_ptr(),
+                    xdot.as_mut_ptr(),
+                    &mut failed,
+                )
+            };
+            assert_eq!(rc, 0);
+            xdot[2 * n] + xdot[4 * n - 1]
+        })
+    });
+    c.bench_function("sphere_muscle/C rhs (1024 states, one at a time)", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            let mut xd = [0.0; 4];
+            for x in &xs {
+                // SAFETY: as above.
+                let rc = unsafe {
+                    sinew_examples::c::sphere_muscle_rhs(
+                        0.0,
+                        std::hint::black_box(x.as_ptr()),
+                        std::ptr::null(),
+                        consts.as_ptr(),
+                        xd.as_mut_ptr(),
+                    )
+                };
+                assert_eq!(rc, 0);
+                acc += xd[2] + xd[3];
+            }
+            acc
+        })
+    });
+}
+
+criterion_group!(benches, rhs, wrapped, batch);
 criterion_main!(benches);

@@ -144,6 +144,16 @@ pub mod c {
         elbow_muscles_residual_jacobian_xdot
     );
     unsafe extern "C" {
+        /// The seed's batched rhs (ABI 5), for the benchmarks.
+        pub fn sphere_muscle_rhs_batch(
+            n: usize,
+            t: f64,
+            x: *const f64,
+            u: *const f64,
+            c: *const f64,
+            xdot: *mut f64,
+            failed: *mut usize,
+        ) -> i32;
         pub fn driven_pendulum_prepare(p: *const f64, c: *mut f64);
         pub fn elbow_muscles_prepare(p: *const f64, c: *mut f64);
     }

@@ -157,6 +157,46 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// Why a generated `rhs_batch` stopped: the first state (its index in the
+/// batch) whose rhs failed, and how.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BatchError {
+    pub state: usize,
+    pub error: Error,
+}
+
+/// The number of states n of a batch in structure-of-arrays layout, from
+/// the slices' lengths: `x` and `xdot` NX·n, `u` NU·n; the generated
+/// `rhs_batch` checks its arguments with it.
+pub fn batch_len(
+    x: usize,
+    u: usize,
+    xdot: usize,
+    nx: usize,
+    nu: usize,
+) -> Result<usize, BatchError> {
+    let n = x.checked_div(nx).unwrap_or(0);
+    if x != n * nx || xdot != x || u != n * nu {
+        return Err(BatchError {
+            state: 0,
+            error: Error::WrongLength,
+        });
+    }
+    Ok(n)
+}
+
+impl fmt::Display for BatchError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "state {} of the batch: {}", self.state, self.error)
+    }
+}
+
+impl std::error::Error for BatchError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
+
 /// A model's equations of motion M(q) q̈ = f(q, q̇, z, u) and first-order
 /// states ż = g(q, q̇, z, u), with its names and defaults. Slices have the
 /// lengths the consts give: `p` NP, `c` NC, `q` NQ, `x` 2·NQ + NZ

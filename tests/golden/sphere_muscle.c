@@ -95,8 +95,8 @@ static inline void sphere_muscle_sincos2(double x0, double x1, double *s0, doubl
     for (l = 0; l < 2; ++l) odd[l] = (uint64_t)0 - (n[l] & 1);
     for (l = 0; l < 2; ++l) sin_bits[l] = ((cb[l] & odd[l]) | (sb[l] & ~odd[l])) ^ ((n[l] & 2) << 62);
     for (l = 0; l < 2; ++l) cos_bits[l] = ((sb[l] & odd[l]) | (cb[l] & ~odd[l])) ^ (((n[l] + 1) & 2) << 62);
-    memcpy(s, sin_bits, sizeof s);
-    memcpy(c, cos_bits, sizeof c);
+    memcpy(s, sin_bits, sizeof sin_bits);
+    memcpy(c, cos_bits, sizeof cos_bits);
     for (l = 0; l < 2; ++l) {
         if (!(fabs(x[l]) >= TINY && fabs(x[l]) <= REDUCE_LIMIT)) {
             s[l] = sin(x[l]);
@@ -533,6 +533,181 @@ int sphere_muscle_check_parameters(const double *SPHERE_MUSCLE_RESTRICT p, int *
             *violated = 2;
         }
         return SPHERE_MUSCLE_INVALID_PARAMETERS;
+    }
+    return SPHERE_MUSCLE_OK;
+}
+
+/* States per block of the batched rhs: one vector of doubles, or two. */
+#ifndef SPHERE_MUSCLE_LANES
+#if defined(__AVX512F__)
+#define SPHERE_MUSCLE_LANES 8
+#else
+#define SPHERE_MUSCLE_LANES 4
+#endif
+#endif
+
+/* The batched rhs's angles, a block at a time: the same arithmetic per lane. */
+static inline void sphere_muscle_sincos_lanes(const double *x, double *s, double *c) {
+#if (defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0) || defined(__FAST_MATH__)
+    int i;
+    for (i = 0; i < SPHERE_MUSCLE_LANES; ++i) {
+        s[i] = sin(x[i]);
+        c[i] = cos(x[i]);
+    }
+#else
+    const double REDUCE_LIMIT = 823549.0;
+    const double TINY = 1.4901161193847656e-8;
+    const double TWO_OVER_PI = 0.6366197723675814;
+    const double ROUND = 6755399441055744.0;
+    const double P1 = 1.5707963267341256;
+    const double P2 = 6.077100506303966e-11;
+    const double P3 = 2.0222662487111665e-21;
+    const double P4 = 8.4784276603689e-32;
+    static const double S[6] = {-0.16666666666666666, 0.008333333333330948, -0.00019841269836756774, 2.7557316101617874e-6, -2.505113165023518e-8, 1.5918115263265974e-10};
+    static const double C[6] = {0.041666666666666664, -0.0013888888888887398, 2.480158729876456e-5, -2.7557317271145144e-7, 2.087614614655861e-9, -1.1382623647474604e-11};
+    double y[SPHERE_MUSCLE_LANES], k[SPHERE_MUSCLE_LANES], r[SPHERE_MUSCLE_LANES], z[SPHERE_MUSCLE_LANES], z2[SPHERE_MUSCLE_LANES], z4[SPHERE_MUSCLE_LANES], sr[SPHERE_MUSCLE_LANES], h[SPHERE_MUSCLE_LANES], wz[SPHERE_MUSCLE_LANES], cr[SPHERE_MUSCLE_LANES];
+    uint64_t n[SPHERE_MUSCLE_LANES], sb[SPHERE_MUSCLE_LANES], cb[SPHERE_MUSCLE_LANES], odd[SPHERE_MUSCLE_LANES], sin_bits[SPHERE_MUSCLE_LANES], cos_bits[SPHERE_MUSCLE_LANES];
+    int l;
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) y[l] = x[l] * TWO_OVER_PI + ROUND;
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) k[l] = y[l] - ROUND;
+    memcpy(n, y, sizeof n);
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) r[l] = (((x[l] - k[l] * P1) - k[l] * P2) - k[l] * P3) - k[l] * P4;
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) z[l] = r[l] * r[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) z2[l] = z[l] * z[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) z4[l] = z2[l] * z2[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) sr[l] = r[l] + (r[l] * z[l]) * ((S[0] + z[l] * S[1]) + z2[l] * (S[2] + z[l] * S[3]) + z4[l] * (S[4] + z[l] * S[5]));
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) h[l] = 0.5 * z[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) wz[l] = 1.0 - h[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) cr[l] = wz[l] + (((1.0 - wz[l]) - h[l]) + z2[l] * ((C[0] + z[l] * C[1]) + z2[l] * (C[2] + z[l] * C[3]) + z4[l] * (C[4] + z[l] * C[5])));
+    memcpy(sb, sr, sizeof sb);
+    memcpy(cb, cr, sizeof cb);
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) odd[l] = (uint64_t)0 - (n[l] & 1);
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) sin_bits[l] = ((cb[l] & odd[l]) | (sb[l] & ~odd[l])) ^ ((n[l] & 2) << 62);
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) cos_bits[l] = ((sb[l] & odd[l]) | (cb[l] & ~odd[l])) ^ (((n[l] + 1) & 2) << 62);
+    memcpy(s, sin_bits, sizeof sin_bits);
+    memcpy(c, cos_bits, sizeof cos_bits);
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) {
+        if (!(fabs(x[l]) >= TINY && fabs(x[l]) <= REDUCE_LIMIT)) {
+            s[l] = sin(x[l]);
+            c[l] = cos(x[l]);
+        }
+    }
+#endif
+}
+
+/* SPHERE_MUSCLE_LANES states from k on; returns nonzero where sphere_muscle_rhs would fail for one of them. */
+static int sphere_muscle_rhs_lanes(size_t n, size_t k, double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT xdot) {
+    (void)u;
+    (void)t;
+    int l;
+    int bad;
+    double a0[SPHERE_MUSCLE_LANES], t0[SPHERE_MUSCLE_LANES], t1[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) a0[l] = x[k + l];
+    sphere_muscle_sincos_lanes(a0, t0, t1);
+    double a2[SPHERE_MUSCLE_LANES], t2[SPHERE_MUSCLE_LANES], t3[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) a2[l] = x[n + k + l];
+    sphere_muscle_sincos_lanes(a2, t2, t3);
+    double t4[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t4[l] = c[1] * t0[l] * t3[l];
+    double t5[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t5[l] = c[1] * t0[l] * t2[l];
+    double t6[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t6[l] = c[1] * t1[l];
+    double t7[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t7[l] = c[2] + t4[l];
+    double t8[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t8[l] = c[3] + t5[l];
+    double t9[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t9[l] = c[4] + t6[l];
+    double t10[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t10[l] = t7[l] * t7[l] + t8[l] * t8[l] + t9[l] * t9[l];
+    double t11[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t11[l] = sqrt(t10[l]);
+    double t12[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t12[l] = c[5] + t4[l];
+    double t13[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t13[l] = c[6] + t5[l];
+    double t14[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t14[l] = c[7] + t6[l];
+    double t15[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t15[l] = t12[l] * t12[l] + t13[l] * t13[l] + t14[l] * t14[l];
+    double t16[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t16[l] = sqrt(t15[l]);
+    double t17[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t17[l] = c[0] * (t0[l] * t0[l]);
+    double t18[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t18[l] = 1.0 / t16[l];
+    double t19[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t19[l] = 1.0 / t11[l];
+    double t20[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t20[l] = c[8] + t11[l] + t16[l];
+    double t21[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t21[l] = c[1] * (c[9] * t0[l] * t1[l] * (x[3 * n + k + l] * x[3 * n + k + l]) + c[10] * t20[l] * (t18[l] * (t1[l] * (t3[l] * t12[l] + t2[l] * t13[l]) - t0[l] * t14[l]) + t19[l] * (t1[l] * (t3[l] * t7[l] + t2[l] * t8[l]) - t0[l] * t9[l])));
+    double t22[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t22[l] = c[1] * t0[l] * (c[11] * t1[l] * x[2 * n + k + l] * x[3 * n + k + l] + c[10] * t20[l] * (t18[l] * (t3[l] * t13[l] - t2[l] * t12[l]) + t19[l] * (t3[l] * t8[l] - t2[l] * t7[l])));
+    bad = 0;
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) bad |= !(c[0] > 0.0);
+    if (bad) {
+        return SPHERE_MUSCLE_SINGULAR;
+    }
+    bad = 0;
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) bad |= !(t17[l] > 0.0);
+    if (bad) {
+        return SPHERE_MUSCLE_SINGULAR;
+    }
+    double t23[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t23[l] = 1.0 / t17[l];
+    double t24[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t24[l] = t22[l] * t23[l];
+    double t25[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t25[l] = t21[l] * c[12];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[k + l] = x[2 * n + k + l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[n + k + l] = x[3 * n + k + l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[2 * n + k + l] = t25[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[3 * n + k + l] = t24[l];
+    bad = 0;
+    for (size_t i = 0; i < 4; ++i) {
+        for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) bad |= !sphere_muscle_finite(xdot[i * n + k + l]);
+    }
+    if (bad) {
+        return SPHERE_MUSCLE_NON_FINITE;
+    }
+    return SPHERE_MUSCLE_OK;
+}
+
+/* State k alone, through sphere_muscle_rhs: for the last states and a block that fails. */
+static int sphere_muscle_rhs_state(size_t n, size_t k, double t, const double *SPHERE_MUSCLE_RESTRICT X, const double *SPHERE_MUSCLE_RESTRICT U, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT XD) {
+    double x[4], xdot[4];
+    (void)U;
+    size_t i;
+    int status;
+    for (i = 0; i < 4; ++i) x[i] = X[i * n + k];
+    status = sphere_muscle_rhs(t, x, NULL, c, xdot);
+    if (status != SPHERE_MUSCLE_OK) {
+        return status;
+    }
+    for (i = 0; i < 4; ++i) XD[i * n + k] = xdot[i];
+    return SPHERE_MUSCLE_OK;
+}
+
+int sphere_muscle_rhs_batch(size_t n, double t, const double *SPHERE_MUSCLE_RESTRICT X, const double *SPHERE_MUSCLE_RESTRICT U, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT XD, size_t *failed) {
+    size_t k = 0;
+    while (k < n) {
+        size_t end;
+        if (n - k >= SPHERE_MUSCLE_LANES && sphere_muscle_rhs_lanes(n, k, t, X, U, c, XD) == SPHERE_MUSCLE_OK) {
+            k += SPHERE_MUSCLE_LANES;
+            continue;
+        }
+        end = n - k >= SPHERE_MUSCLE_LANES ? k + SPHERE_MUSCLE_LANES : n;
+        for (; k < end; ++k) {
+            const int status = sphere_muscle_rhs_state(n, k, t, X, U, c, XD);
+            if (status != SPHERE_MUSCLE_OK) {
+                if (failed) {
+                    *failed = k;
+                }
+                return status;
+            }
+        }
     }
     return SPHERE_MUSCLE_OK;
 }

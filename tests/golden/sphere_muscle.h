@@ -31,6 +31,7 @@
 #ifndef SINEW_SPHERE_MUSCLE_H
 #define SINEW_SPHERE_MUSCLE_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #ifdef __cplusplus
@@ -53,8 +54,9 @@ extern "C" {
    Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u.
    Since ABI 4, the exact jacobian, input_jacobian and the implicit form
    (residual and its sparse Jacobians) are generated too, unless left out.
+   Since ABI 5, <model>_rhs_batch evaluates many states at once.
    This file's derivatives: generated. */
-#define SPHERE_MUSCLE_ABI_VERSION 4u
+#define SPHERE_MUSCLE_ABI_VERSION 5u
 
 #define SPHERE_MUSCLE_NQ 2
 #define SPHERE_MUSCLE_NZ 0
@@ -118,6 +120,15 @@ int sphere_muscle_forcing(const double *SPHERE_MUSCLE_RESTRICT x, const double *
 /* xdot = [qd; M^-1 f; zdot] at x = [q; qd; z] and inputs u. Returns 0, 1 if M is
    singular, 2 if not finite. */
 int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT xdot);
+
+/* The rhs of n states at once, in structure-of-arrays layout: component i of state k
+   is X[i*n + k] (i < NX), likewise U[i*n + k] (i < NU; NULL if NU = 0) and XD[i*n + k];
+   c is one parameter set's constants. The states go SPHERE_MUSCLE_LANES at a time through
+   vector instructions (SPHERE_MUSCLE_LANES is 8 with AVX-512, else 4; define it when compiling
+   the .c to choose); each gets the bits sphere_muscle_rhs gives it. Returns 0, or the code of
+   the first state that fails, with its index in *failed unless failed is NULL; the
+   states before it are written. */
+int sphere_muscle_rhs_batch(size_t n, double t, const double *SPHERE_MUSCLE_RESTRICT X, const double *SPHERE_MUSCLE_RESTRICT U, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT XD, size_t *failed);
 
 /* *e = T + V at x. Returns 0, or 2 if it is not finite. */
 int sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT e);

@@ -554,6 +554,189 @@ impl SphereMuscle {
         }
         Ok(())
     }
+    /// States per block of [`Self::rhs_batch`]: one AVX-512 vector of
+    /// doubles, or two AVX2 ones.
+    pub const LANES: usize = if cfg!(target_feature = "avx512f") { 8 } else { 4 };
+    /// ẋ for n states at once, in structure-of-arrays layout: component i
+    /// of state k is `x[i * n + k]` (i < NX), likewise `u[i * n + k]`
+    /// (i < NU) and `xdot[i * n + k]`, so n = `x.len() / NX`. The states
+    /// go [`Self::LANES`] at a time through vector instructions, each with
+    /// the bits [`Self::rhs`] gives it. The error names the first state
+    /// that fails; the states before it are written.
+    pub fn rhs_batch(
+        t: f64,
+        x: &[f64],
+        u: &[f64],
+        c: &[f64; 23],
+        xdot: &mut [f64],
+    ) -> Result<(), ::sinew::BatchError> {
+        const L: usize = if cfg!(target_feature = "avx512f") { 8 } else { 4 };
+        let n = ::sinew::batch_len(x.len(), u.len(), xdot.len(), 4, 0)?;
+        let mut k = 0;
+        while k < n {
+            if n - k >= L {
+                let block = |v: &[f64], i: usize| -> [f64; L] {
+                    ::core::array::from_fn(|l| v[i * n + k..][..L][l])
+                };
+                let xs: [[f64; L]; 4] = ::core::array::from_fn(|i| block(x, i));
+                let us: [[f64; L]; 0] = ::core::array::from_fn(|i| block(u, i));
+                if let Ok(out) = Self::rhs_lanes::<L>(&xs, &us, c) {
+                    for (i, lanes) in out.iter().enumerate() {
+                        xdot[i * n + k..i * n + k + L].copy_from_slice(lanes);
+                    }
+                    k += L;
+                    continue;
+                }
+            }
+            let end = n.min(k + L);
+            while k < end {
+                let xs: [f64; 4] = ::core::array::from_fn(|i| x[i * n + k]);
+                let us: [f64; 0] = ::core::array::from_fn(|i| u[i * n + k]);
+                let out = Self::rhs(t, &xs, &us, c)
+                    .map_err(|error| ::sinew::BatchError {
+                        state: k,
+                        error,
+                    })?;
+                for (i, v) in out.iter().enumerate() {
+                    xdot[i * n + k] = *v;
+                }
+                k += 1;
+            }
+        }
+        Ok(())
+    }
+    /// [`Self::rhs`] over `L` states, lane by lane.
+    #[inline]
+    #[allow(clippy::needless_range_loop)]
+    fn rhs_lanes<const L: usize>(
+        x: &[[f64; L]; 4],
+        _u: &[[f64; L]; 0],
+        c: &[f64; 23],
+    ) -> Result<[[f64; L]; 4], ::sinew::Error> {
+        let mut xdot = [[0.0; L]; 4];
+        let sc0 = Self::sincos::<L>(::core::array::from_fn(|l| x[0][l]));
+        let t0: [f64; L] = ::core::array::from_fn(|l| sc0[l].0);
+        let t1: [f64; L] = ::core::array::from_fn(|l| sc0[l].1);
+        let sc2 = Self::sincos::<L>(::core::array::from_fn(|l| x[1][l]));
+        let t2: [f64; L] = ::core::array::from_fn(|l| sc2[l].0);
+        let t3: [f64; L] = ::core::array::from_fn(|l| sc2[l].1);
+        let mut t4 = [0.0; L];
+        for l in 0..L {
+            t4[l] = c[1] * t0[l] * t3[l];
+        }
+        let mut t5 = [0.0; L];
+        for l in 0..L {
+            t5[l] = c[1] * t0[l] * t2[l];
+        }
+        let mut t6 = [0.0; L];
+        for l in 0..L {
+            t6[l] = c[1] * t1[l];
+        }
+        let mut t7 = [0.0; L];
+        for l in 0..L {
+            t7[l] = c[2] + t4[l];
+        }
+        let mut t8 = [0.0; L];
+        for l in 0..L {
+            t8[l] = c[3] + t5[l];
+        }
+        let mut t9 = [0.0; L];
+        for l in 0..L {
+            t9[l] = c[4] + t6[l];
+        }
+        let mut t10 = [0.0; L];
+        for l in 0..L {
+            t10[l] = t7[l] * t7[l] + t8[l] * t8[l] + t9[l] * t9[l];
+        }
+        let mut t11 = [0.0; L];
+        for l in 0..L {
+            t11[l] = t10[l].sqrt();
+        }
+        let mut t12 = [0.0; L];
+        for l in 0..L {
+            t12[l] = c[5] + t4[l];
+        }
+        let mut t13 = [0.0; L];
+        for l in 0..L {
+            t13[l] = c[6] + t5[l];
+        }
+        let mut t14 = [0.0; L];
+        for l in 0..L {
+            t14[l] = c[7] + t6[l];
+        }
+        let mut t15 = [0.0; L];
+        for l in 0..L {
+            t15[l] = t12[l] * t12[l] + t13[l] * t13[l] + t14[l] * t14[l];
+        }
+        let mut t16 = [0.0; L];
+        for l in 0..L {
+            t16[l] = t15[l].sqrt();
+        }
+        let mut t17 = [0.0; L];
+        for l in 0..L {
+            t17[l] = c[0] * (t0[l] * t0[l]);
+        }
+        let mut t18 = [0.0; L];
+        for l in 0..L {
+            t18[l] = 1.0 / t16[l];
+        }
+        let mut t19 = [0.0; L];
+        for l in 0..L {
+            t19[l] = 1.0 / t11[l];
+        }
+        let mut t20 = [0.0; L];
+        for l in 0..L {
+            t20[l] = c[8] + t11[l] + t16[l];
+        }
+        let mut t21 = [0.0; L];
+        for l in 0..L {
+            t21[l] = c[1]
+                * (c[9] * t0[l] * t1[l] * (x[3][l] * x[3][l])
+                    + c[10] * t20[l]
+                        * (t18[l]
+                            * (t1[l] * (t3[l] * t12[l] + t2[l] * t13[l])
+                                - t0[l] * t14[l])
+                            + t19[l]
+                                * (t1[l] * (t3[l] * t7[l] + t2[l] * t8[l])
+                                    - t0[l] * t9[l])));
+        }
+        let mut t22 = [0.0; L];
+        for l in 0..L {
+            t22[l] = c[1] * t0[l]
+                * (c[11] * t1[l] * x[2][l] * x[3][l]
+                    + c[10] * t20[l]
+                        * (t18[l] * (t3[l] * t13[l] - t2[l] * t12[l])
+                            + t19[l] * (t3[l] * t8[l] - t2[l] * t7[l])));
+        }
+        if c[0] <= 0.0 || c[0].is_nan() {
+            return Err(::sinew::Error::SingularMassMatrix);
+        }
+        for l in 0..L {
+            if t17[l] <= 0.0 || t17[l].is_nan() {
+                return Err(::sinew::Error::SingularMassMatrix);
+            }
+        }
+        let mut t23 = [0.0; L];
+        for l in 0..L {
+            t23[l] = 1.0 / t17[l];
+        }
+        let mut t24 = [0.0; L];
+        for l in 0..L {
+            t24[l] = t22[l] * t23[l];
+        }
+        let mut t25 = [0.0; L];
+        for l in 0..L {
+            t25[l] = t21[l] * c[12];
+        }
+        xdot[0] = x[2];
+        xdot[1] = x[3];
+        xdot[2] = t25;
+        xdot[3] = t24;
+        if !xdot.iter().flatten().all(|v| v.is_finite()) {
+            return Err(::sinew::Error::NonFinite);
+        }
+        Ok(xdot)
+    }
 }
 impl ::sinew::StaticSystem<2, 4, 0, 10, 23, 1> for SphereMuscle {}
 impl ::sinew::Jacobians for SphereMuscle {
@@ -753,7 +936,7 @@ impl SphereMuscle {
     /// together. Results are within 2 ulp of
     /// glibc's sin and cos for 2⁻²⁶ ≤ |x| ≤ 823549 (2¹⁹·π/2); outside that
     /// range, and for NaN and infinities, libm is called.
-    #[inline]
+    #[inline(always)]
     #[allow(
         clippy::approx_constant,
         clippy::excessive_precision,

@@ -8,6 +8,8 @@ use crate::optimize::{
 };
 use crate::trig::Trig;
 
+mod batch;
+
 /// When the C kernel's rounding trick cannot work and libm computes sin
 /// and cos instead: wider evaluation (x87) or fast-math reassociation.
 const LIBM_TRIG_CONDITION: &str =
@@ -193,6 +195,7 @@ fn header(p: &Program) -> String {
     w.line(format!("#ifndef {guard}"));
     w.line(format!("#define {guard}"));
     w.blank();
+    w.line("#include <stddef.h>");
     w.line("#include <stdint.h>");
     w.blank();
     w.line("#ifdef __cplusplus");
@@ -215,6 +218,7 @@ fn header(p: &Program) -> String {
     w.line("   Since ABI 3, x = [q; qd; z], and forcing, rhs and outputs take the inputs u.");
     w.line("   Since ABI 4, the exact jacobian, input_jacobian and the implicit form");
     w.line("   (residual and its sparse Jacobians) are generated too, unless left out.");
+    w.line("   Since ABI 5, <model>_rhs_batch evaluates many states at once.");
     w.line(format!(
         "   This file's derivatives: {}. */",
         p.derivatives.describe()
@@ -268,6 +272,11 @@ fn header(p: &Program) -> String {
         w.blank();
         w.line(format!("/* {} */", doc(f.kind)));
         w.line(format!("{};", signature(p, f.kind)));
+        if f.kind == Kind::Rhs {
+            w.blank();
+            w.line(format!("/* {} */", batch::doc(p)));
+            w.line(format!("{};", batch::signature(p)));
+        }
     }
     w.blank();
     w.line("#ifdef __cplusplus");
@@ -318,6 +327,16 @@ fn source(p: &Program) -> String {
     for f in &p.functions {
         w.blank();
         function(&mut w, p, f);
+    }
+    if let Some(f) = batch::rhs(p) {
+        w.blank();
+        batch::lanes_macro(&mut w, p);
+        if batch::uses_lane_kernel(p) {
+            w.blank();
+            batch::sincos_lanes_kernel(&mut w, p);
+        }
+        w.blank();
+        batch::functions(&mut w, p, f);
     }
     w.finish()
 }
@@ -441,13 +460,44 @@ fn sincos2_kernel(w: &mut SourceWriter, p: &Program, constants: &[(String, Vec<f
     w.line("*s1 = sin(x1);");
     w.line("*c1 = cos(x1);");
     w.directive("#else");
+    lane_kernel(w, constants, "2", &["const double x[2] = {x0, x1};"], true);
+    w.line("*s0 = s[0];");
+    w.line("*c0 = c[0];");
+    w.line("*s1 = s[1];");
+    w.line("*c1 = c[1];");
+    w.directive("#endif");
+    w.close("");
+}
+
+/// The kernel's arithmetic over `n` lanes of the arrays `x`, `s` and `c`, in
+/// loops the compiler turns into vector instructions: each lane gets the
+/// bits of `<model>_sincos`. `prologue` defines `x`; `own_outputs` declares
+/// `s` and `c` (else they are the caller's pointers).
+fn lane_kernel(
+    w: &mut SourceWriter,
+    constants: &[(String, Vec<f64>)],
+    n: &str,
+    prologue: &[&str],
+    own_outputs: bool,
+) {
     kernel_constants(w, constants);
-    w.line("const double x[2] = {x0, x1};");
-    w.line("double y[2], k[2], r[2], z[2], z2[2], z4[2], sr[2], h[2], wz[2], cr[2], s[2], c[2];");
-    w.line("uint64_t n[2], sb[2], cb[2], odd[2], sin_bits[2], cos_bits[2];");
+    for line in prologue {
+        w.line(*line);
+    }
+    let outputs = if own_outputs {
+        format!(", s[{n}], c[{n}]")
+    } else {
+        String::new()
+    };
+    w.line(format!(
+        "double y[{n}], k[{n}], r[{n}], z[{n}], z2[{n}], z4[{n}], sr[{n}], h[{n}], wz[{n}], cr[{n}]{outputs};"
+    ));
+    w.line(format!(
+        "uint64_t n[{n}], sb[{n}], cb[{n}], odd[{n}], sin_bits[{n}], cos_bits[{n}];"
+    ));
     w.line("int l;");
     let lanes = |w: &mut SourceWriter, body: &str| {
-        w.line(format!("for (l = 0; l < 2; ++l) {body}"));
+        w.line(format!("for (l = 0; l < {n}; ++l) {body}"));
     };
     lanes(w, "y[l] = x[l] * TWO_OVER_PI + ROUND;");
     lanes(w, "k[l] = y[l] - ROUND;");
@@ -480,25 +530,63 @@ fn sincos2_kernel(w: &mut SourceWriter, p: &Program, constants: &[(String, Vec<f
         w,
         "cos_bits[l] = ((sb[l] & odd[l]) | (cb[l] & ~odd[l])) ^ (((n[l] + 1) & 2) << 62);",
     );
-    w.line("memcpy(s, sin_bits, sizeof s);");
-    w.line("memcpy(c, cos_bits, sizeof c);");
-    w.open("for (l = 0; l < 2; ++l)");
+    w.line("memcpy(s, sin_bits, sizeof sin_bits);");
+    w.line("memcpy(c, cos_bits, sizeof cos_bits);");
+    w.open(format!("for (l = 0; l < {n}; ++l)"));
     w.open("if (!(fabs(x[l]) >= TINY && fabs(x[l]) <= REDUCE_LIMIT))");
     w.line("s[l] = sin(x[l]);");
     w.line("c[l] = cos(x[l]);");
     w.close("");
     w.close("");
-    w.line("*s0 = s[0];");
-    w.line("*c0 = c[0];");
-    w.line("*s1 = s[1];");
-    w.line("*c1 = c[1];");
-    w.directive("#endif");
-    w.close("");
+}
+
+/// How an expression's leaves are spelled: in a function of one state, or
+/// as lane `l` of the block of states at `k` in a batched function.
+#[derive(Clone, Copy)]
+pub(super) struct At {
+    kind: Kind,
+    lanes: bool,
+}
+
+impl At {
+    fn one(kind: Kind) -> At {
+        At { kind, lanes: false }
+    }
+
+    pub(super) fn lanes(kind: Kind) -> At {
+        At { kind, lanes: true }
+    }
+}
+
+/// Component `i` of state `k + l` in structure-of-arrays layout.
+fn soa(array: &str, i: usize) -> String {
+    match i {
+        0 => format!("{array}[k + l]"),
+        1 => format!("{array}[n + k + l]"),
+        i => format!("{array}[{i} * n + k + l]"),
+    }
+}
+
+/// An input of a batched function: the state and input arrays hold n states
+/// in structure-of-arrays layout; constants are shared.
+fn lane_input_name(p: &Program, input: Input) -> String {
+    match input {
+        Input::Coord(i) => soa("x", i as usize),
+        Input::Speed(i) => soa("x", p.nq + i as usize),
+        Input::State(i) => soa("x", 2 * p.nq + i as usize),
+        Input::U(i) => soa("u", i as usize),
+        Input::Rate(i) => soa("xdot", i as usize),
+        Input::Const(k) => format!("c[{k}]"),
+        Input::Param(i) => format!("p[{i}]"),
+    }
 }
 
 /// The C name of the array that holds `input` in a function of `kind`.
-fn input_name(p: &Program, kind: Kind, input: Input) -> String {
-    let state = kind != Kind::MassMatrix;
+fn input_name(p: &Program, at: At, input: Input) -> String {
+    if at.lanes {
+        return lane_input_name(p, input);
+    }
+    let state = at.kind != Kind::MassMatrix;
     match input {
         Input::Coord(i) if state => format!("x[{i}]"),
         Input::Coord(i) => format!("q[{i}]"),
@@ -613,7 +701,7 @@ struct CBody<'a> {
 
 impl CBody<'_> {
     fn pr(&self, e: &Expr) -> String {
-        expr(self.p, self.kind, e, 0)
+        expr(self.p, At::one(self.kind), e, 0)
     }
 }
 
@@ -652,7 +740,7 @@ impl StatementBackend for CBody<'_> {
     }
 
     fn require_pivot(&mut self, value: &Expr, scale: Option<&Expr>, code: i32) {
-        let v = wrap(self.p, self.kind, value, 2);
+        let v = wrap(self.p, At::one(self.kind), value, 2);
         match scale {
             Some(sc) => {
                 let sc = self.pr(sc);
@@ -672,8 +760,8 @@ impl StatementBackend for CBody<'_> {
 
     fn require_condition(&mut self, value: &Expr, test: Test, scale: Option<&Expr>, index: u32) {
         let holds = match test {
-            Test::Positive => format!("{} > 0.0", wrap(self.p, self.kind, value, 2)),
-            Test::NonNegative => format!("{} >= 0.0", wrap(self.p, self.kind, value, 2)),
+            Test::Positive => format!("{} > 0.0", wrap(self.p, At::one(self.kind), value, 2)),
+            Test::NonNegative => format!("{} >= 0.0", wrap(self.p, At::one(self.kind), value, 2)),
             Test::Zero => format!(
                 "fabs({}) <= {} * fmax(1.0, fabs({}))",
                 self.pr(value),
@@ -725,14 +813,15 @@ fn prec(e: &Expr) -> u8 {
     }
 }
 
-fn wrap(p: &Program, kind: Kind, e: &Expr, min: u8) -> String {
-    let s = expr(p, kind, e, 0);
+fn wrap(p: &Program, at: At, e: &Expr, min: u8) -> String {
+    let s = expr(p, at, e, 0);
     if prec(e) < min { format!("({s})") } else { s }
 }
 
-fn expr(p: &Program, kind: Kind, e: &Expr, _depth: u8) -> String {
+fn expr(p: &Program, at: At, e: &Expr, _depth: u8) -> String {
     match e {
-        Expr::Input(i) => input_name(p, kind, *i),
+        Expr::Input(i) => input_name(p, at, *i),
+        Expr::Var(v) if at.lanes => format!("t{v}[l]"),
         Expr::Var(v) => format!("t{v}"),
         Expr::Lit(v) if *v < 0.0 => format!("({})", float_literal(*v)),
         Expr::Lit(v) => float_literal(*v),
@@ -740,35 +829,35 @@ fn expr(p: &Program, kind: Kind, e: &Expr, _depth: u8) -> String {
             let mut s = String::new();
             for (i, (neg, t)) in ts.iter().enumerate() {
                 match (i, neg) {
-                    (0, false) => s.push_str(&wrap(p, kind, t, 1)),
-                    (0, true) => s.push_str(&format!("-{}", wrap(p, kind, t, 3))),
-                    (_, false) => s.push_str(&format!(" + {}", wrap(p, kind, t, 1))),
-                    (_, true) => s.push_str(&format!(" - {}", wrap(p, kind, t, 2))),
+                    (0, false) => s.push_str(&wrap(p, at, t, 1)),
+                    (0, true) => s.push_str(&format!("-{}", wrap(p, at, t, 3))),
+                    (_, false) => s.push_str(&format!(" + {}", wrap(p, at, t, 1))),
+                    (_, true) => s.push_str(&format!(" - {}", wrap(p, at, t, 2))),
                 }
             }
             s
         }
-        Expr::Neg(a) => format!("-{}", wrap(p, kind, a, 5)),
+        Expr::Neg(a) => format!("-{}", wrap(p, at, a, 5)),
         Expr::Mul(fs) => fs
             .iter()
             .enumerate()
-            .map(|(i, f)| wrap(p, kind, f, if i == 0 { 2 } else { 3 }))
+            .map(|(i, f)| wrap(p, at, f, if i == 0 { 2 } else { 3 }))
             .collect::<Vec<_>>()
             .join(" * "),
-        Expr::Div(a, b) => format!("{} / {}", wrap(p, kind, a, 2), wrap(p, kind, b, 3)),
-        Expr::Sqrt(a) => format!("sqrt({})", expr(p, kind, a, 0)),
+        Expr::Div(a, b) => format!("{} / {}", wrap(p, at, a, 2), wrap(p, at, b, 3)),
+        Expr::Sqrt(a) => format!("sqrt({})", expr(p, at, a, 0)),
         Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
-            format!("{}_{}({})", p.model_name, c_func(*f), expr(p, kind, a, 0))
+            format!("{}_{}({})", p.model_name, c_func(*f), expr(p, at, a, 0))
         }
-        Expr::Call(f, a) => format!("{}({})", c_func(*f), expr(p, kind, a, 0)),
-        Expr::Atan2(y, x) => format!("atan2({}, {})", expr(p, kind, y, 0), expr(p, kind, x, 0)),
-        Expr::Powf(b, x) => format!("pow({}, {})", expr(p, kind, b, 0), expr(p, kind, x, 0)),
+        Expr::Call(f, a) => format!("{}({})", c_func(*f), expr(p, at, a, 0)),
+        Expr::Atan2(y, x) => format!("atan2({}, {})", expr(p, at, y, 0), expr(p, at, x, 0)),
+        Expr::Powf(b, x) => format!("pow({}, {})", expr(p, at, b, 0), expr(p, at, x, 0)),
         Expr::Select(c, a, b) => {
             format!(
                 "({} > 0.0 ? {} : {})",
-                wrap(p, kind, c, 2),
-                wrap(p, kind, a, 2),
-                wrap(p, kind, b, 2)
+                wrap(p, at, c, 2),
+                wrap(p, at, a, 2),
+                wrap(p, at, b, 2)
             )
         }
     }

@@ -20,7 +20,9 @@ pub const SINEW_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Bumped when the generated C ABI (signatures, array layouts) changes.
 /// 2: `<model>_energy` returns a status code (2 when T + V is not finite)
 /// and writes the energy through a pointer, like the other functions.
-pub const ABI_VERSION: u32 = 4;
+/// 3: x = [q; qd; z] and the inputs u. 4: the exact Jacobians and the
+/// implicit form. 5: `<model>_rhs_batch`.
+pub const ABI_VERSION: u32 = 5;
 
 /// A function's statements as the backends print them: with the sin/cos
 /// kernel, two adjacent independent [`Stmt::SinCos`] become one two-lane

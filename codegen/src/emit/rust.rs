@@ -14,6 +14,8 @@ use crate::optimize::{
 };
 use crate::trig::Trig;
 
+mod batch;
+
 /// The model's code as tokens.
 pub fn tokens(p: &Program) -> TokenStream {
     let ty = format_ident!("{}", type_name(&p.model_name));
@@ -62,6 +64,11 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
         p.source_file
     );
     let fns = p.functions.iter().map(|f| function(p, f));
+    let batch = p
+        .functions
+        .iter()
+        .find(|f| f.kind == Kind::Rhs)
+        .map_or(quote!(), |f| batch::tokens(p, f));
     let patterns = pattern_consts(p);
     let timed = |kind: Kind| {
         let name = format_ident!("{}", kind.name());
@@ -144,6 +151,7 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             pub const INITIAL_STATE: [f64; #nx] = [#(#init),*];
             #patterns
             #(#fns)*
+            #batch
         }
 
         impl ::sinew::StaticSystem<#nq, #nx, #nu, #np, #nc, #ny> for #ty {}
@@ -507,41 +515,44 @@ struct RustBody<'a> {
 
 impl StatementBackend for RustBody<'_> {
     fn bind(&mut self, v: u32, value: &Expr) {
-        let (v, e) = (var(v), expr(self.p, self.kind, value));
+        let (v, e) = (var(v), expr(self.p, At::one(self.kind), value));
         self.ts.extend(quote!(let #v = #e;));
     }
 
     fn sin_cos(&mut self, sin: u32, cos: u32, arg: &Expr) {
         let (s, c) = (var(sin), var(cos));
         self.ts.extend(if self.p.trig == Trig::Kernel {
-            let a = expr(self.p, self.kind, arg);
+            let a = expr(self.p, At::one(self.kind), arg);
             quote!(let [(#s, #c)] = Self::sincos([#a]);)
         } else {
-            let a = receiver(self.p, self.kind, arg);
+            let a = receiver(self.p, At::one(self.kind), arg);
             quote!(let (#s, #c) = #a.sin_cos();)
         });
     }
 
     fn sin_cos_pair(&mut self, [(s0, c0, a0), (s1, c1, a1)]: [(u32, u32, &Expr); 2]) {
         let (s0, c0, s1, c1) = (var(s0), var(c0), var(s1), var(c1));
-        let (a0, a1) = (expr(self.p, self.kind, a0), expr(self.p, self.kind, a1));
+        let (a0, a1) = (
+            expr(self.p, At::one(self.kind), a0),
+            expr(self.p, At::one(self.kind), a1),
+        );
         self.ts
             .extend(quote!(let [(#s0, #c0), (#s1, #c1)] = Self::sincos([#a0, #a1]);));
     }
 
     fn store(&mut self, slot: u32, value: &Expr) {
-        let e = expr(self.p, self.kind, value);
+        let e = expr(self.p, At::one(self.kind), value);
         let i = Literal::usize_unsuffixed(slot as usize);
         let out = &self.out;
         self.ts.extend(quote!(#out[#i] = #e;));
     }
 
     fn require_pivot(&mut self, value: &Expr, scale: Option<&Expr>, code: i32) {
-        let v = receiver(self.p, self.kind, value);
+        let v = receiver(self.p, At::one(self.kind), value);
         let err = error(code);
         self.ts.extend(match scale {
             Some(sc) => {
-                let sc = expr(self.p, self.kind, sc);
+                let sc = expr(self.p, At::one(self.kind), sc);
                 let tol = lit(PIVOT_TOLERANCE);
                 quote! {
                     if #v <= #tol * f64::abs(#sc) || #v.is_nan() {
@@ -558,7 +569,7 @@ impl StatementBackend for RustBody<'_> {
     }
 
     fn require_condition(&mut self, value: &Expr, test: Test, scale: Option<&Expr>, index: u32) {
-        let v = expr(self.p, self.kind, value);
+        let v = expr(self.p, At::one(self.kind), value);
         let i = Literal::usize_unsuffixed(index as usize);
         let failed = match test {
             Test::Positive => quote!(v <= 0.0),
@@ -566,7 +577,7 @@ impl StatementBackend for RustBody<'_> {
             Test::Zero => {
                 let tol = lit(ZERO_TOLERANCE);
                 let s = scale.map_or(quote!(1.0), |s| {
-                    let s = expr(self.p, self.kind, s);
+                    let s = expr(self.p, At::one(self.kind), s);
                     quote!(f64::max(1.0, f64::abs(#s)))
                 });
                 quote!(f64::abs(v) > #tol * #s)
@@ -618,7 +629,21 @@ fn prec(e: &Expr) -> u8 {
 
 /// `e` as the receiver of a method call: a literal gets its type, which
 /// rustc cannot infer for `(-0.25).atan2(x)`.
-fn receiver(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
+/// How an expression's leaves are spelled: in a function of one state, or
+/// as lane `l` of a block of states (`rhs_lanes`).
+#[derive(Clone, Copy)]
+pub(super) struct At {
+    kind: Kind,
+    lanes: bool,
+}
+
+impl At {
+    fn one(kind: Kind) -> At {
+        At { kind, lanes: false }
+    }
+}
+
+fn receiver(p: &Program, at: At, e: &Expr) -> TokenStream {
     match e {
         Expr::Lit(v) if !v.is_finite() => {
             let l = lit(*v);
@@ -632,17 +657,17 @@ fn receiver(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
             let a = Literal::f64_suffixed(*v);
             quote!(#a)
         }
-        _ => wrap(p, kind, e, 6),
+        _ => wrap(p, at, e, 6),
     }
 }
 
-fn wrap(p: &Program, kind: Kind, e: &Expr, min: u8) -> TokenStream {
-    let t = expr(p, kind, e);
+fn wrap(p: &Program, at: At, e: &Expr, min: u8) -> TokenStream {
+    let t = expr(p, at, e);
     if prec(e) < min { quote!((#t)) } else { t }
 }
 
-fn input(p: &Program, kind: Kind, i: Input) -> TokenStream {
-    let state = kind != Kind::MassMatrix;
+fn input(p: &Program, at: At, i: Input) -> TokenStream {
+    let state = at.kind != Kind::MassMatrix;
     let (name, k) = match i {
         Input::Coord(k) if state => ("x", k as usize),
         Input::Coord(k) => ("q", k as usize),
@@ -655,12 +680,21 @@ fn input(p: &Program, kind: Kind, i: Input) -> TokenStream {
     };
     let name = Ident::new(name, Span::call_site());
     let k = Literal::usize_unsuffixed(k);
-    quote!(#name[#k])
+    // Over the lanes, the states and inputs are arrays of lanes.
+    if at.lanes && !matches!(i, Input::Const(_) | Input::Param(_)) {
+        quote!(#name[#k][l])
+    } else {
+        quote!(#name[#k])
+    }
 }
 
-fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
+fn expr(p: &Program, at: At, e: &Expr) -> TokenStream {
     match e {
-        Expr::Input(i) => input(p, kind, *i),
+        Expr::Input(i) => input(p, at, *i),
+        Expr::Var(v) if at.lanes => {
+            let v = var(*v);
+            quote!(#v[l])
+        }
         Expr::Var(v) => {
             let v = var(*v);
             quote!(#v)
@@ -670,17 +704,17 @@ fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
             let mut out = TokenStream::new();
             for (i, (neg, t)) in ts.iter().enumerate() {
                 out.extend(match (i, neg) {
-                    (0, false) => wrap(p, kind, t, 1),
+                    (0, false) => wrap(p, at, t, 1),
                     (0, true) => {
-                        let x = wrap(p, kind, t, 3);
+                        let x = wrap(p, at, t, 3);
                         quote!(-#x)
                     }
                     (_, false) => {
-                        let x = wrap(p, kind, t, 1);
+                        let x = wrap(p, at, t, 1);
                         quote!(+ #x)
                     }
                     (_, true) => {
-                        let x = wrap(p, kind, t, 2);
+                        let x = wrap(p, at, t, 2);
                         quote!(- #x)
                     }
                 });
@@ -688,14 +722,14 @@ fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
             out
         }
         Expr::Neg(a) => {
-            let x = wrap(p, kind, a, 6);
+            let x = wrap(p, at, a, 6);
             quote!(-#x)
         }
         Expr::Mul(fs) => {
             let parts: Vec<TokenStream> = fs
                 .iter()
                 .enumerate()
-                .map(|(i, f)| wrap(p, kind, f, if i == 0 { 2 } else { 3 }))
+                .map(|(i, f)| wrap(p, at, f, if i == 0 { 2 } else { 3 }))
                 .collect();
             let mut out = TokenStream::new();
             for (i, part) in parts.into_iter().enumerate() {
@@ -707,15 +741,15 @@ fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
             out
         }
         Expr::Div(a, b) => {
-            let (a, b) = (wrap(p, kind, a, 2), wrap(p, kind, b, 3));
+            let (a, b) = (wrap(p, at, a, 2), wrap(p, at, b, 3));
             quote!(#a / #b)
         }
         Expr::Sqrt(a) => {
-            let a = receiver(p, kind, a);
+            let a = receiver(p, at, a);
             quote!(#a.sqrt())
         }
         Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
-            let a = expr(p, kind, a);
+            let a = expr(p, at, a);
             if *f == Func::Sin {
                 quote!(Self::sincos([#a])[0].0)
             } else {
@@ -723,20 +757,20 @@ fn expr(p: &Program, kind: Kind, e: &Expr) -> TokenStream {
             }
         }
         Expr::Call(f, a) => {
-            let a = receiver(p, kind, a);
+            let a = receiver(p, at, a);
             let m = Ident::new(rust_method(*f), Span::call_site());
             quote!(#a.#m())
         }
         Expr::Atan2(y, x) => {
-            let (y, x) = (receiver(p, kind, y), expr(p, kind, x));
+            let (y, x) = (receiver(p, at, y), expr(p, at, x));
             quote!(#y.atan2(#x))
         }
         Expr::Powf(b, x) => {
-            let (b, x) = (receiver(p, kind, b), expr(p, kind, x));
+            let (b, x) = (receiver(p, at, b), expr(p, at, x));
             quote!(#b.powf(#x))
         }
         Expr::Select(c, a, b) => {
-            let (c, a, b) = (wrap(p, kind, c, 2), expr(p, kind, a), expr(p, kind, b));
+            let (c, a, b) = (wrap(p, at, c, 2), expr(p, at, a), expr(p, at, b));
             quote!(if #c > 0.0 { #a } else { #b })
         }
     }

@@ -271,6 +271,13 @@ pub enum Derivatives {
 /// 1.9 s without them.
 pub const DERIVATIVE_BUDGET: usize = 25_000;
 
+/// The largest rhs (in operations) whose batched form gets a lane-by-lane
+/// copy. A bigger rhs has instruction-level parallelism of its own, and a
+/// second copy would double its code and compile time, so its
+/// `rhs_batch` evaluates the states one after the other (same signature,
+/// same bits).
+pub const BATCH_LANES_BUDGET: usize = 3_000;
+
 /// What became of the derivative functions of a program.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DerivativeStatus {

@@ -9,7 +9,7 @@
 /// together. Results are within 2 ulp of
 /// glibc's sin and cos for 2⁻²⁶ ≤ |x| ≤ 823549 (2¹⁹·π/2); outside that
 /// range, and for NaN and infinities, libm is called.
-#[inline]
+#[inline(always)]
 #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::unreadable_literal)]
 fn sincos<const L: usize>(x: [f64; L]) -> [(f64, f64); L] {
     const REDUCE_LIMIT: f64 = 823549.0;
