@@ -307,6 +307,7 @@ fn source(p: &Program) -> String {
         w.blank();
         sincos_kernel(&mut w, p);
     }
+    hyperbolic(&mut w, p);
     if checks_finite(p) {
         w.blank();
         w.line("/* Finite by the bits: under -ffinite-math-only (-ffast-math, -Ofast)");
@@ -339,6 +340,48 @@ fn source(p: &Program) -> String {
         batch::functions(&mut w, p, f);
     }
     w.finish()
+}
+
+/// The C translation of `trig/hyperbolic.rs`: tanh, sinh and cosh from
+/// libm's expm1 and exp, the same arithmetic as the tape and the Rust.
+fn hyperbolic(w: &mut SourceWriter, p: &Program) {
+    let name = &p.model_name;
+    if p.calls(Func::Tanh) {
+        w.blank();
+        w.line("/* tanh x = E/(E + 2), E = expm1(2|x|): twice as fast as glibc's tanh, within");
+        w.line("   3 ulp of it; from |x| = 22 on the quotient rounds to 1. */");
+        w.open(format!("static inline double {name}_tanh(double x)"));
+        w.line("const double a = fabs(x) > 22.0 ? 22.0 : fabs(x);");
+        w.line("const double e = expm1(2.0 * a);");
+        w.line("return copysign(e / (e + 2.0), x);");
+        w.close("");
+    }
+    if p.calls(Func::Sinh) {
+        w.blank();
+        w.line("/* sinh x = (E + E/(E + 1))/2, E = expm1(|x|); libm where E would overflow. */");
+        w.open(format!("static inline double {name}_sinh(double x)"));
+        w.line("const double a = fabs(x);");
+        w.line("double e;");
+        w.open("if (a > 709.0)");
+        w.line("return sinh(x);");
+        w.close("");
+        w.line("e = expm1(a);");
+        w.line("return copysign(0.5 * (e + e / (e + 1.0)), x);");
+        w.close("");
+    }
+    if p.calls(Func::Cosh) {
+        w.blank();
+        w.line("/* cosh x = (E + 1/E)/2, E = exp(|x|); libm where E would overflow. */");
+        w.open(format!("static inline double {name}_cosh(double x)"));
+        w.line("const double a = fabs(x);");
+        w.line("double e;");
+        w.open("if (a > 709.0)");
+        w.line("return cosh(x);");
+        w.close("");
+        w.line("e = exp(a);");
+        w.line("return 0.5 * (e + 1.0 / e);");
+        w.close("");
+    }
 }
 
 /// Whether some function checks its results' finiteness.
@@ -847,6 +890,9 @@ fn expr(p: &Program, at: At, e: &Expr, _depth: u8) -> String {
         Expr::Div(a, b) => format!("{} / {}", wrap(p, at, a, 2), wrap(p, at, b, 3)),
         Expr::Sqrt(a) => format!("sqrt({})", expr(p, at, a, 0)),
         Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
+            format!("{}_{}({})", p.model_name, c_func(*f), expr(p, at, a, 0))
+        }
+        Expr::Call(f @ (Func::Tanh | Func::Sinh | Func::Cosh), a) => {
             format!("{}_{}({})", p.model_name, c_func(*f), expr(p, at, a, 0))
         }
         Expr::Call(f, a) => format!("{}({})", c_func(*f), expr(p, at, a, 0)),

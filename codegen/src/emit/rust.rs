@@ -69,6 +69,10 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
         .iter()
         .find(|f| f.kind == Kind::Rhs)
         .map_or(quote!(), |f| batch::tokens(p, f));
+    let hyperbolic = [Func::Tanh, Func::Sinh, Func::Cosh]
+        .into_iter()
+        .filter(|f| p.calls(*f))
+        .map(crate::trig::hyperbolic_tokens);
     let patterns = pattern_consts(p);
     let timed = |kind: Kind| {
         let name = format_ident!("{}", kind.name());
@@ -152,6 +156,7 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             #patterns
             #(#fns)*
             #batch
+            #(#hyperbolic)*
         }
 
         impl ::sinew::StaticSystem<#nq, #nx, #nu, #np, #nc, #ny> for #ty {}
@@ -755,6 +760,12 @@ fn expr(p: &Program, at: At, e: &Expr) -> TokenStream {
             } else {
                 quote!(Self::sincos([#a])[0].1)
             }
+        }
+        Expr::Call(f @ (Func::Tanh | Func::Sinh | Func::Cosh), a) => {
+            // From expm1 and exp (trig/hyperbolic.rs), as the tape and the C.
+            let a = expr(p, at, a);
+            let m = Ident::new(rust_method(*f), Span::call_site());
+            quote!(Self::#m(#a))
         }
         Expr::Call(f, a) => {
             let a = receiver(p, at, a);

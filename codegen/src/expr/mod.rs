@@ -100,9 +100,7 @@ impl Func {
             Func::Exp => x.exp(),
             Func::Ln => x.ln(),
             Func::Abs => x.abs(),
-            Func::Sinh => x.sinh(),
-            Func::Cosh => x.cosh(),
-            Func::Tanh => x.tanh(),
+            Func::Sinh | Func::Cosh | Func::Tanh => crate::trig::hyperbolic(self, x),
         }
     }
 }

@@ -10,6 +10,41 @@
 
 include!("sincos.rs");
 
+mod hyperbolic {
+    include!("hyperbolic.rs");
+
+    pub(super) fn apply(f: crate::expr::Func, x: f64) -> f64 {
+        match f {
+            crate::expr::Func::Tanh => tanh(x),
+            crate::expr::Func::Sinh => sinh(x),
+            crate::expr::Func::Cosh => cosh(x),
+            other => other.apply(x),
+        }
+    }
+}
+
+/// tanh, sinh or cosh as the generated code computes them: from libm's
+/// expm1 and exp (`hyperbolic.rs`, which the Rust backend copies and the C
+/// backend translates), so the tape, the Rust and the C agree bit for bit.
+pub fn hyperbolic(f: crate::expr::Func, x: f64) -> f64 {
+    hyperbolic::apply(f, x)
+}
+
+/// The source of the hyperbolic functions, as the Rust backend copies it.
+const HYPERBOLIC_RUST: &str = include_str!("hyperbolic.rs");
+
+/// The tokens of the generated code's `tanh`, `sinh` or `cosh` (the
+/// functions of `hyperbolic.rs`), to become associated functions.
+pub(crate) fn hyperbolic_tokens(f: crate::expr::Func) -> proc_macro2::TokenStream {
+    let file: syn::File = syn::parse_str(HYPERBOLIC_RUST).expect("hyperbolic.rs parses");
+    let item = file
+        .items
+        .into_iter()
+        .find(|i| matches!(i, syn::Item::Fn(g) if g.sig.ident == f.name()))
+        .expect("hyperbolic.rs defines tanh, sinh and cosh");
+    quote::ToTokens::into_token_stream(item)
+}
+
 /// How generated code computes sin and cos.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Trig {
@@ -120,6 +155,48 @@ mod tests {
             worst = worst.max(ulps(s, x.sin())).max(ulps(c, x.cos()));
         }
         worst
+    }
+
+    #[test]
+    fn tanh_sinh_cosh_within_three_ulp_of_libm() {
+        use crate::expr::Func;
+        let ranges = [(3.0, 11), (1e-6, 12), (30.0, 13), (720.0, 14)];
+        for (range, seed) in ranges {
+            for x in uniform(seed).take(200_000).map(|u| u * range) {
+                for (f, want) in [
+                    (Func::Tanh, x.tanh()),
+                    (Func::Sinh, x.sinh()),
+                    (Func::Cosh, x.cosh()),
+                ] {
+                    let got = hyperbolic(f, x);
+                    assert!(ulps(got, want) <= 3.0, "{f:?}({x}) = {got}, libm {want}");
+                }
+            }
+        }
+        for x in [
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            -f64::INFINITY,
+            5e-324,
+            22.0,
+            709.5,
+            710.4,
+            711.0,
+        ] {
+            for f in [Func::Tanh, Func::Sinh, Func::Cosh] {
+                let want = f.apply(x);
+                let libm = match f {
+                    Func::Tanh => x.tanh(),
+                    Func::Sinh => x.sinh(),
+                    _ => x.cosh(),
+                };
+                assert_eq!(want.to_bits(), libm.to_bits(), "{f:?}({x})");
+            }
+        }
+        assert!(hyperbolic(Func::Tanh, f64::NAN).is_nan());
+        assert!(hyperbolic(Func::Sinh, f64::NAN).is_nan());
+        assert!(hyperbolic(Func::Cosh, f64::NAN).is_nan());
     }
 
     #[test]
