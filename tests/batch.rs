@@ -54,13 +54,13 @@ fn harness(p: &Program) -> String {
 enum {{ N = 37 }};
 static double X[{up}_NX * N], U[{up}_NU * N + 1], XD[{up}_NX * N];
 static void run(const double *c) {{
-    size_t failed = 999, want_failed = 999, k;
-    int i, mismatches = 0, want = 0;
+    size_t failed = 999, want_failed = 999, k, i;
+    int j, mismatches = 0, want = 0;
     const int rc = {n}_rhs_batch(N, 0.0, X, {inputs}, c, XD, &failed);
     for (k = 0; k < N; ++k) {{
         double x[{up}_NX], u[{up}_NU + 1], xd[{up}_NX];
         for (i = 0; i < {up}_NX; ++i) x[i] = X[i * N + k];
-        for (i = 0; i < {up}_NU; ++i) u[i] = U[i * N + k];
+        for (j = 0; j < {up}_NU; ++j) u[j] = U[(size_t)j * N + k];
         want = {n}_rhs(0.0, x, u, c, xd);
         if (want != 0) {{
             want_failed = k;
@@ -75,12 +75,12 @@ int main(void) {{
     const double x0[{up}_NX] = {{{x}}};
     const double u0[{up}_NU + 1] = {{{u}0.0}};
     double c[{up}_NC + 1];
-    size_t k;
-    int i;
+    size_t k, i;
+    int j;
     {n}_prepare(p, c);
     for (k = 0; k < N; ++k) {{
-        for (i = 0; i < {up}_NX; ++i) X[i * N + k] = x0[i] + 0.02 * sin(1.3 * (double)k + 0.7 * i);
-        for (i = 0; i < {up}_NU; ++i) U[i * N + k] = u0[i] + 0.1 * cos(0.9 * (double)k + i);
+        for (i = 0; i < {up}_NX; ++i) X[i * N + k] = x0[i] + 0.02 * sin(1.3 * (double)k + 0.7 * (double)i);
+        for (j = 0; j < {up}_NU; ++j) U[(size_t)j * N + k] = u0[j] + 0.1 * cos(0.9 * (double)k + (double)j);
     }}
     run(c);
     X[({up}_NX - 1) * N + 29] = NAN;
@@ -134,17 +134,24 @@ fn the_c_batch_gives_every_state_the_bits_of_the_one_state_rhs() {
     let clang = support::clang_available();
     let mut flag_sets: Vec<(&str, Vec<&str>)> = vec![
         ("gcc", vec!["-std=c99", "-O0"]),
-        ("gcc", vec!["-std=c99", "-O2"]),
+        ("gcc", vec!["-std=c99", "-O2", "-Wconversion"]),
         ("gcc", vec!["-std=c99", "-O3", "-march=native"]),
+        // GNU C: gcc would contract a * b + c into FMAs but for the pragma.
+        ("gcc", vec!["-O3", "-march=native"]),
+        ("g++", vec!["-x", "c++", "-O3", "-march=native"]),
         (
             "gcc",
             vec!["-std=c99", "-O3", "-march=native", "-fno-math-errno"],
         ),
-        ("gcc", vec!["-std=c99", "-O2", "-DLANES_OVERRIDE"]),
+        ("gcc", vec!["-std=c99", "-O2", "-DLANES=8"]),
+        ("gcc", vec!["-std=c99", "-O2", "-DLANES=2"]),
         ("g++", vec!["-std=c++17", "-x", "c++", "-O3"]),
+        // Without the lane copy (as simulate --backend c builds it).
+        ("gcc", vec!["-std=c99", "-O2", "-DNO_BATCH_LANES"]),
     ];
     if clang {
         flag_sets.push(("clang", vec!["-std=c99", "-O2"]));
+        flag_sets.push(("clang", vec!["-std=c99", "-O2", "-DNO_BATCH_LANES"]));
         flag_sets.push((
             "clang",
             vec!["-std=c99", "-O3", "-march=native", "-fno-math-errno"],
@@ -170,15 +177,24 @@ fn the_c_batch_gives_every_state_the_bits_of_the_one_state_rhs() {
         }
         std::fs::write(dir.join("main.c"), harness(&program)).unwrap();
         let up = program.model_name.to_ascii_uppercase();
+        let c = std::fs::read_to_string(dir.join(format!("{}.c", program.model_name))).unwrap();
+        assert!(
+            c.contains("_rhs_lanes("),
+            "{name}: no lane copy, the test would not test it"
+        );
         for (i, (cc, flags)) in flag_sets.iter().enumerate() {
-            // Eight lanes without AVX-512, and two: the lane count is the
-            // .c's choice alone.
-            let lanes8 = format!("-D{up}_LANES=8");
-            let lanes2 = format!("-D{up}_LANES=2");
-            let mut flags = flags.clone();
-            if let Some(f) = flags.iter_mut().find(|f| **f == "-DLANES_OVERRIDE") {
-                *f = if i % 2 == 0 { &lanes8 } else { &lanes2 };
-            }
+            // Eight lanes without AVX-512, and two, and no lane copy: the
+            // .c's choices alone. The flags name the model's macros.
+            let flags: Vec<String> = flags
+                .iter()
+                .map(|f| match f.strip_prefix("-D") {
+                    Some(m) if m.starts_with("LANES") || m == "NO_BATCH_LANES" => {
+                        format!("-D{up}_{m}")
+                    }
+                    _ => f.to_string(),
+                })
+                .collect();
+            let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
             let lines = build_and_run(cc, &flags, &dir, &program.model_name, &format!("h{i}"));
             let what = format!("{name} with {cc} {flags:?}");
             // All states evaluate; every result has the one-state bits.

@@ -158,7 +158,8 @@ impl fmt::Display for Error {
 impl std::error::Error for Error {}
 
 /// Why a generated `rhs_batch` stopped: the first state (its index in the
-/// batch) whose rhs failed, and how.
+/// batch) whose rhs failed, and how; for slices of the wrong lengths,
+/// state 0 and [`Error::WrongLength`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BatchError {
     pub state: usize,

@@ -5,6 +5,13 @@
 #include <math.h>
 #include <string.h>
 
+/* gcc fuses a * b + c into one rounding in its GNU modes on FMA hardware,
+   and not alike in the batched rhs's lane loops and the one-state functions;
+   off, every product is rounded, as in the tape and the generated Rust. */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
 /* sin(x) and cos(x) together: reduction by pi/2 in four pieces (Cody-Waite),
  * polynomial kernels on [-pi/4, pi/4] and a branch-free quadrant. Within 2 ulp
  * of glibc for 2^-26 <= |x| <= 823549; libm outside that range, for NaN and
@@ -545,7 +552,11 @@ int sphere_muscle_check_parameters(const double *SPHERE_MUSCLE_RESTRICT p, int *
 #define SPHERE_MUSCLE_LANES 4
 #endif
 #endif
+#if SPHERE_MUSCLE_LANES < 1
+#error "SPHERE_MUSCLE_LANES must be at least 1"
+#endif
 
+#ifndef SPHERE_MUSCLE_NO_BATCH_LANES
 /* The batched rhs's angles, a block at a time: the same arithmetic per lane. */
 static inline void sphere_muscle_sincos_lanes(const double *x, double *s, double *c) {
 #if (defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0) || defined(__FAST_MATH__)
@@ -594,12 +605,14 @@ static inline void sphere_muscle_sincos_lanes(const double *x, double *s, double
     }
 #endif
 }
+#endif
 
+#ifndef SPHERE_MUSCLE_NO_BATCH_LANES
 /* SPHERE_MUSCLE_LANES states from k on; returns nonzero where sphere_muscle_rhs would fail for one of them. */
 static int sphere_muscle_rhs_lanes(size_t n, size_t k, double t, const double *SPHERE_MUSCLE_RESTRICT x, const double *SPHERE_MUSCLE_RESTRICT u, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT xdot) {
     (void)u;
     (void)t;
-    int l;
+    size_t l;
     int bad;
     double a0[SPHERE_MUSCLE_LANES], t0[SPHERE_MUSCLE_LANES], t1[SPHERE_MUSCLE_LANES];
     for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) a0[l] = x[k + l];
@@ -674,6 +687,7 @@ static int sphere_muscle_rhs_lanes(size_t n, size_t k, double t, const double *S
     }
     return SPHERE_MUSCLE_OK;
 }
+#endif
 
 /* State k alone, through sphere_muscle_rhs: for the last states and a block that fails. */
 static int sphere_muscle_rhs_state(size_t n, size_t k, double t, const double *SPHERE_MUSCLE_RESTRICT X, const double *SPHERE_MUSCLE_RESTRICT U, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT XD) {
@@ -694,10 +708,12 @@ int sphere_muscle_rhs_batch(size_t n, double t, const double *SPHERE_MUSCLE_REST
     size_t k = 0;
     while (k < n) {
         size_t end;
+#ifndef SPHERE_MUSCLE_NO_BATCH_LANES
         if (n - k >= SPHERE_MUSCLE_LANES && sphere_muscle_rhs_lanes(n, k, t, X, U, c, XD) == SPHERE_MUSCLE_OK) {
             k += SPHERE_MUSCLE_LANES;
             continue;
         }
+#endif
         end = n - k >= SPHERE_MUSCLE_LANES ? k + SPHERE_MUSCLE_LANES : n;
         for (; k < end; ++k) {
             const int status = sphere_muscle_rhs_state(n, k, t, X, U, c, XD);

@@ -127,7 +127,7 @@ int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const do
    vector instructions (SPHERE_MUSCLE_LANES is 8 with AVX-512, else 4; define it when compiling
    the .c to choose); each gets the bits sphere_muscle_rhs gives it. Returns 0, or the code of
    the first state that fails, with its index in *failed unless failed is NULL; the
-   states before it are written. */
+   states before it are written, XD from it on is unspecified. */
 int sphere_muscle_rhs_batch(size_t n, double t, const double *SPHERE_MUSCLE_RESTRICT X, const double *SPHERE_MUSCLE_RESTRICT U, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT XD, size_t *failed);
 
 /* *e = T + V at x. Returns 0, or 2 if it is not finite. */

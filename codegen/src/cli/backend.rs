@@ -190,6 +190,11 @@ fn compile(source: &Path, out: &Path) -> Result<(), String> {
     if !tool.is_like_msvc() {
         cmd.arg("-ffp-contract=off");
     }
+    // The batched rhs's lane copy is most of the compile time, and
+    // simulate never calls the batch.
+    if let Some(stem) = source.file_stem().and_then(|s| s.to_str()) {
+        cmd.arg(format!("-D{}_NO_BATCH_LANES", stem.to_ascii_uppercase()));
+    }
     cmd.args(["-shared", "-fPIC", "-o"])
         .arg(out)
         .arg(source)

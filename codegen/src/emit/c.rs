@@ -303,6 +303,13 @@ fn source(p: &Program) -> String {
     if kernel(p) || checks_finite(p) {
         w.line("#include <string.h>");
     }
+    w.blank();
+    w.line("/* gcc fuses a * b + c into one rounding in its GNU modes on FMA hardware,");
+    w.line("   and not alike in the batched rhs's lane loops and the one-state functions;");
+    w.line("   off, every product is rounded, as in the tape and the generated Rust. */");
+    w.directive("#if defined(__GNUC__) && !defined(__clang__)");
+    w.line("#pragma GCC optimize(\"fp-contract=off\")");
+    w.directive("#endif");
     if kernel(p) {
         w.blank();
         sincos_kernel(&mut w, p);
@@ -334,7 +341,9 @@ fn source(p: &Program) -> String {
         batch::lanes_macro(&mut w, p);
         if batch::uses_lane_kernel(p) {
             w.blank();
+            w.directive(format!("#ifndef {}_NO_BATCH_LANES", upper(p)));
             batch::sincos_lanes_kernel(&mut w, p);
+            w.directive("#endif");
         }
         w.blank();
         batch::functions(&mut w, p, f);

@@ -272,11 +272,12 @@ pub enum Derivatives {
 pub const DERIVATIVE_BUDGET: usize = 25_000;
 
 /// The largest rhs (in operations) whose batched form gets a lane-by-lane
-/// copy. A bigger rhs has instruction-level parallelism of its own, and a
-/// second copy would double its code and compile time, so its
-/// `rhs_batch` evaluates the states one after the other (same signature,
-/// same bits).
-pub const BATCH_LANES_BUDGET: usize = 3_000;
+/// copy. A bigger rhs has instruction-level parallelism of its own, and the
+/// copy's vectorized loops cost gcc -O2 about five times the rest of the
+/// file's compile time (a 14-link chain, 2,863 operations: 1.3 s without,
+/// 8.2 s with) and tens of KB of stack at 8 lanes, so its `rhs_batch`
+/// evaluates the states one after the other (same signature, same bits).
+pub const BATCH_LANES_BUDGET: usize = 1_000;
 
 /// What became of the derivative functions of a program.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

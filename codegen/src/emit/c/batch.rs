@@ -36,7 +36,7 @@ pub(in crate::emit) fn doc(p: &Program) -> String {
          vector instructions ({up}_LANES is 8 with AVX-512, else 4; define it when compiling\n   \
          the .c to choose); each gets the bits {}_rhs gives it. Returns 0, or the code of\n   \
          the first state that fails, with its index in *failed unless failed is NULL; the\n   \
-         states before it are written.",
+         states before it are written, XD from it on is unspecified.",
         p.model_name
     )
 }
@@ -56,6 +56,9 @@ pub(in crate::emit) fn lanes_macro(w: &mut SourceWriter, p: &Program) {
     w.directive("#else");
     w.line(format!("#define {up}_LANES 4"));
     w.directive("#endif");
+    w.directive("#endif");
+    w.directive(format!("#if {up}_LANES < 1"));
+    w.line(format!("#error \"{up}_LANES must be at least 1\""));
     w.directive("#endif");
 }
 
@@ -100,7 +103,11 @@ pub(in crate::emit) fn functions(w: &mut SourceWriter, p: &Program, f: &Function
     let lanes = format!("{up}_LANES");
     let in_lanes = in_lanes(f);
     if in_lanes {
+        // Left out by `-D<MODEL>_NO_BATCH_LANES` (sinew simulate --backend c
+        // never calls the batch, and the copy is most of the compile time).
+        w.directive(format!("#ifndef {up}_NO_BATCH_LANES"));
         lanes_function(w, p, f);
+        w.directive("#endif");
         w.blank();
     }
     state_function(w, p);
@@ -115,12 +122,14 @@ pub(in crate::emit) fn functions(w: &mut SourceWriter, p: &Program, f: &Function
     w.open("while (k < n)");
     w.line("size_t end;");
     if in_lanes {
+        w.directive(format!("#ifndef {up}_NO_BATCH_LANES"));
         w.open(format!(
             "if (n - k >= {lanes} && {name}_rhs_lanes(n, k, t, X, U, c, XD) == {up}_OK)"
         ));
         w.line(format!("k += {lanes};"));
         w.line("continue;");
         w.close("");
+        w.directive("#endif");
     }
     w.line(format!("end = n - k >= {lanes} ? k + {lanes} : n;"));
     w.open("for (; k < end; ++k)");
@@ -154,7 +163,7 @@ fn lanes_function(w: &mut SourceWriter, p: &Program, f: &Function) {
     for a in super::unused_args(p, f) {
         w.line(format!("(void){a};"));
     }
-    w.line("int l;");
+    w.line("size_t l;");
     if f.stmts.iter().any(|s| {
         matches!(s, Stmt::RequirePivot { .. } | Stmt::RequireCondition { .. })
             || matches!(s, Stmt::RequireFiniteOutputs { .. }) && f.n_out > 0
