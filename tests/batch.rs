@@ -164,7 +164,7 @@ fn the_c_batch_gives_every_state_the_bits_of_the_one_state_rhs() {
         .chain(["n_link_chain".to_string()])
     {
         let src = if name == "n_link_chain" {
-            sinew_codegen::samples::n_link_chain(6)
+            sinew_codegen::samples::n_link_chain(4)
         } else {
             std::fs::read_to_string(support::model_path(&name)).unwrap()
         };

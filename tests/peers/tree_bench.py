@@ -3,7 +3,7 @@
 What it measures
 ----------------
 The cost of one forward-dynamics evaluation of an N-link serial chain:
-sinew's generated C function  <model>_rhs(t, x, c, xdot)  (x = [q; qd] ->
+sinew's generated C function  <model>_rhs(t, x, u, c, xdot)  (x = [q; qd] ->
 xdot = [qd; M^-1 f], the LDL^T solve of M qdd = f included) against
 Pinocchio 4.1's articulated-body algorithm  pinocchio.aba(model, data, q, v,
 tau)  with tau = 0 (the same qdd).
@@ -243,7 +243,7 @@ static double run(long passes) {
     double acc = 0.0, xd[NX];
     for (long r = 0; r < passes; r++)
         for (long i = 0; i < R; i++) {
-            acc += @MODEL@_rhs(0.0, ring + i * NX, C, xd);
+            acc += @MODEL@_rhs(0.0, ring + i * NX, NULL, C, xd);
             acc += xd[NQ] + xd[NX - 1];
         }
     return acc;
@@ -268,7 +268,7 @@ int main(int argc, char **argv) {
         int fails = 0;
         double xd[NX];
         for (long i = 0; i < R; i++) {
-            fails += @MODEL@_rhs(0.0, ring + i * NX, C, xd) != 0;
+            fails += @MODEL@_rhs(0.0, ring + i * NX, NULL, C, xd) != 0;
             fwrite(xd, sizeof(double), NX, out);
         }
         fclose(out);

@@ -273,11 +273,12 @@ pub const DERIVATIVE_BUDGET: usize = 25_000;
 
 /// The largest rhs (in operations) whose batched form gets a lane-by-lane
 /// copy. A bigger rhs has instruction-level parallelism of its own, and the
-/// copy's vectorized loops cost gcc -O2 about five times the rest of the
-/// file's compile time (a 14-link chain, 2,863 operations: 1.3 s without,
-/// 8.2 s with) and tens of KB of stack at 8 lanes, so its `rhs_batch`
-/// evaluates the states one after the other (same signature, same bits).
-pub const BATCH_LANES_BUDGET: usize = 1_000;
+/// copy's vectorized loops cost gcc -O2 five times the rest of the file's
+/// compile time (a 10-link chain, 1,493 operations: 0.7 s without, 3.3 s
+/// with; 14 links, 2,863: 1.3 s and 8.2 s) and tens of KB of stack at 8
+/// lanes, so its `rhs_batch` evaluates the states one after the other
+/// (same signature, same bits). Every example model is under it.
+pub const BATCH_LANES_BUDGET: usize = 500;
 
 /// What became of the derivative functions of a program.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
