@@ -6,7 +6,6 @@
 mod support;
 
 use std::path::Path;
-use std::process::Command;
 
 use sinew_codegen::builder::render;
 use sinew_codegen::optimize::Program;
@@ -101,29 +100,8 @@ fn build_and_run(
     model: &str,
     exe: &str,
 ) -> Vec<Vec<u64>> {
-    let out = dir.join(exe);
-    let o = Command::new(compiler)
-        .args(flags)
-        .args(["-Wall", "-Wextra", "-Wpedantic", "-Werror", "-I"])
-        .arg(dir)
-        .arg(dir.join(format!("{model}.c")))
-        .arg(dir.join("main.c"))
-        .args(["-lm", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{compiler} {flags:?} failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let run = Command::new(&out).output().unwrap();
-    assert!(
-        run.status.success(),
-        "{model} {compiler} {flags:?}: harness failed"
-    );
-    String::from_utf8(run.stdout)
-        .unwrap()
+    let flags: Vec<&str> = ["-Wpedantic"].iter().chain(flags).copied().collect();
+    support::compile_and_run(compiler, &flags, dir, model, exe)
         .lines()
         .map(|l| l.split(' ').map(|v| v.parse().unwrap()).collect())
         .collect()

@@ -3,7 +3,7 @@
 
 mod support;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use sinew_codegen::builder::render;
@@ -89,27 +89,10 @@ fn write_model(name: &str, src: &str, dir: &Path) -> Program {
     program
 }
 
+/// Builds and runs the harness at -O2, or at the -O level `flags` give.
 fn build_and_run(compiler: &str, flags: &[&str], dir: &Path, model: &str, exe: &str) -> Vec<f64> {
-    let out: PathBuf = dir.join(exe);
-    let o = Command::new(compiler)
-        .args(flags)
-        .args(["-Wall", "-Wextra", "-Werror", "-O2", "-I"])
-        .arg(dir)
-        .arg(dir.join(format!("{model}.c")))
-        .arg(dir.join("main.c"))
-        .args(["-lm", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{compiler} {flags:?} failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let run = Command::new(&out).output().unwrap();
-    assert!(run.status.success(), "{exe} failed");
-    String::from_utf8(run.stdout)
-        .unwrap()
+    let flags: Vec<&str> = ["-O2"].iter().chain(flags).copied().collect();
+    support::compile_and_run(compiler, &flags, dir, model, exe)
         .lines()
         .map(|l| l.parse().unwrap())
         .collect()

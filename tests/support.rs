@@ -152,3 +152,38 @@ pub fn clang_available() -> bool {
         "clang is not installed: install Debian's `clang`, or set SINEW_NO_CLANG=1 to skip its builds visibly"
     );
 }
+
+/// Compiles `dir/<model>.c` and `dir/main.c` with `compiler`, warnings as
+/// errors, and `flags` (the last -O among them wins), runs the program and
+/// returns what it printed.
+pub fn compile_and_run(
+    compiler: &str,
+    flags: &[&str],
+    dir: &std::path::Path,
+    model: &str,
+    exe: &str,
+) -> String {
+    let out = dir.join(exe);
+    let o = Command::new(compiler)
+        .args(["-Wall", "-Wextra", "-Werror"])
+        .args(flags)
+        .arg("-I")
+        .arg(dir)
+        .arg(dir.join(format!("{model}.c")))
+        .arg(dir.join("main.c"))
+        .args(["-lm", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{compiler} {flags:?} failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let run = Command::new(&out).output().unwrap();
+    assert!(
+        run.status.success(),
+        "{model} {compiler} {flags:?}: {exe} failed"
+    );
+    String::from_utf8(run.stdout).unwrap()
+}

@@ -1,6 +1,6 @@
 //! The C backend: `<model>.h` and `<model>.c`, C99 and valid C++.
 
-use super::{ABI_VERSION, SINEW_VERSION, SourceWriter, StatementBackend, float_literal, walk};
+use super::{ABI_VERSION, At, SINEW_VERSION, SourceWriter, StatementBackend, float_literal, walk};
 use crate::expr::Func;
 use crate::optimize::{
     CODE_INVALID_PARAMETERS, CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind,
@@ -590,24 +590,6 @@ fn lane_kernel(
     w.line("c[l] = cos(x[l]);");
     w.close("");
     w.close("");
-}
-
-/// How an expression's leaves are spelled: in a function of one state, or
-/// as lane `l` of the block of states at `k` in a batched function.
-#[derive(Clone, Copy)]
-pub(super) struct At {
-    kind: Kind,
-    lanes: bool,
-}
-
-impl At {
-    fn one(kind: Kind) -> At {
-        At { kind, lanes: false }
-    }
-
-    pub(super) fn lanes(kind: Kind) -> At {
-        At { kind, lanes: true }
-    }
 }
 
 /// Component `i` of state `k + l` in structure-of-arrays layout.

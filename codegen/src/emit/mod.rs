@@ -24,6 +24,31 @@ pub const SINEW_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// implicit form. 5: `<model>_rhs_batch`.
 pub const ABI_VERSION: u32 = 5;
 
+/// How an expression's leaves are spelled: in a function of one state, or
+/// as lane `l` of a block of states in a batched rhs (`c/batch.rs`,
+/// `rust/batch.rs`). The same for every backend.
+#[derive(Clone, Copy)]
+pub(crate) struct At {
+    kind: crate::optimize::Kind,
+    lanes: bool,
+}
+
+impl At {
+    /// The batched rhs's spelling.
+    pub(crate) const LANES_RHS: At = At {
+        kind: crate::optimize::Kind::Rhs,
+        lanes: true,
+    };
+
+    pub(crate) fn one(kind: crate::optimize::Kind) -> At {
+        At { kind, lanes: false }
+    }
+
+    pub(crate) fn lanes(kind: crate::optimize::Kind) -> At {
+        At { kind, lanes: true }
+    }
+}
+
 /// A function's statements as the backends print them: with the sin/cos
 /// kernel, two adjacent independent [`Stmt::SinCos`] become one two-lane
 /// call, which computes the same bits faster.

@@ -6,7 +6,7 @@
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use super::{SINEW_VERSION, StatementBackend, type_name, walk};
+use super::{At, SINEW_VERSION, StatementBackend, type_name, walk};
 use crate::expr::Func;
 use crate::optimize::{
     CODE_NON_FINITE, CODE_SINGULAR, Expr, Function, Input, Kind, PIVOT_TOLERANCE, Program, Test,
@@ -293,6 +293,28 @@ fn var(v: u32) -> Ident {
     format_ident!("t{}", v)
 }
 
+/// `x`, `u` and `c` as a function's parameter names, `_`-prefixed where
+/// the function does not read them.
+fn state_args(f: &Function) -> [Ident; 3] {
+    let used = crate::optimize::inputs_used(f);
+    let uses = |pred: &dyn Fn(&Input) -> bool| used.iter().any(pred);
+    let arg = |name: &str, used: bool| {
+        if used {
+            format_ident!("{name}")
+        } else {
+            format_ident!("_{name}")
+        }
+    };
+    [
+        arg(
+            "x",
+            uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_) | Input::State(_))),
+        ),
+        arg("u", uses(&|i| matches!(i, Input::U(_)))),
+        arg("c", uses(&|i| matches!(i, Input::Const(_)))),
+    ]
+}
+
 fn function(p: &Program, f: &Function) -> TokenStream {
     let u = Literal::usize_unsuffixed;
     let (nq, nx, np, nc, nu) = (u(p.nq), u(p.nx()), u(p.np), u(p.nc), u(p.nu));
@@ -306,12 +328,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             format_ident!("_{name}")
         }
     };
-    let x_arg = arg(
-        "x",
-        uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_) | Input::State(_))),
-    );
-    let u_arg = arg("u", uses(&|i| matches!(i, Input::U(_))));
-    let c_arg = arg("c", uses(&|i| matches!(i, Input::Const(_))));
+    let [x_arg, u_arg, c_arg] = state_args(f);
     let body = body(p, f);
     let doc = match f.kind {
         Kind::Prepare => " The parameter-only constants; compute once per parameter set.",
@@ -634,20 +651,6 @@ fn prec(e: &Expr) -> u8 {
 
 /// `e` as the receiver of a method call: a literal gets its type, which
 /// rustc cannot infer for `(-0.25).atan2(x)`.
-/// How an expression's leaves are spelled: in a function of one state, or
-/// as lane `l` of a block of states (`rhs_lanes`).
-#[derive(Clone, Copy)]
-pub(super) struct At {
-    kind: Kind,
-    lanes: bool,
-}
-
-impl At {
-    fn one(kind: Kind) -> At {
-        At { kind, lanes: false }
-    }
-}
-
 fn receiver(p: &Program, at: At, e: &Expr) -> TokenStream {
     match e {
         Expr::Lit(v) if !v.is_finite() => {

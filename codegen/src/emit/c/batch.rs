@@ -12,8 +12,9 @@
 //! are evaluated one state at a time by `<model>_rhs`: the error is that of
 //! the first failing state, and the results before it are written.
 
+use super::super::At;
 use super::super::{StatementBackend, float_literal, walk};
-use super::{At, PIVOT_TOLERANCE, Program, SourceWriter, Test, code_name, upper, wrap};
+use super::{PIVOT_TOLERANCE, Program, SourceWriter, Test, code_name, upper, wrap};
 use crate::optimize::{BATCH_LANES_BUDGET, Expr, Function, Kind, Stmt, ZERO_TOLERANCE};
 use crate::trig::Trig;
 

@@ -8,9 +8,10 @@
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
+use super::super::At;
 use super::super::{StatementBackend, walk};
-use super::{At, PIVOT_TOLERANCE, Program, Test, error, expr, lit, receiver, var};
-use crate::optimize::{Expr, Function, Input, Kind, ZERO_TOLERANCE};
+use super::{PIVOT_TOLERANCE, Program, Test, error, expr, lit, receiver, var};
+use crate::optimize::{Expr, Function, Input, ZERO_TOLERANCE};
 use crate::trig::Trig;
 
 /// `LANES`, `rhs_batch` and `rhs_lanes`, for the model's impl block.
@@ -20,21 +21,7 @@ pub(in crate::emit) fn tokens(p: &Program, f: &Function) -> TokenStream {
     }
     let u = Literal::usize_unsuffixed;
     let (nx, nu, nc) = (u(p.nx()), u(p.nu), u(p.nc));
-    let used = crate::optimize::inputs_used(f);
-    let uses = |pred: &dyn Fn(&Input) -> bool| used.iter().any(pred);
-    let arg = |name: &str, used: bool| {
-        if used {
-            format_ident!("{name}")
-        } else {
-            format_ident!("_{name}")
-        }
-    };
-    let x_arg = arg(
-        "x",
-        uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_) | Input::State(_))),
-    );
-    let u_arg = arg("u", uses(&|i| matches!(i, Input::U(_))));
-    let c_arg = arg("c", uses(&|i| matches!(i, Input::Const(_))));
+    let [x_arg, u_arg, c_arg] = super::state_args(f);
     let lanes = f.op_counts().total() <= crate::optimize::BATCH_LANES_BUDGET;
     let (try_block, lanes_fn) = if lanes {
         let mut b = Lanes {
@@ -117,10 +104,7 @@ struct Lanes<'a> {
     ts: TokenStream,
 }
 
-const AT: At = At {
-    kind: Kind::Rhs,
-    lanes: true,
-};
+const AT: At = At::LANES_RHS;
 
 /// Whether `e` differs between lanes (reads a temporary, a state or an
 /// input); one that does not is computed once.
