@@ -5,6 +5,7 @@
 
 mod support;
 
+use sinew_codegen::optimize::{Kind, Program, RhsSolve};
 use sinew_codegen::{Formulation, Model, parse_model};
 use support::{Rng, close, model_path, random_tree};
 
@@ -324,13 +325,62 @@ fn a_non_tree_falls_back_to_lagrange_and_asking_for_recursive_says_why() {
     assert!(msg.contains("needs a kinematic tree"), "{msg}");
 }
 
+/// The rhs (straight-line code through the tape) against an LU solve of
+/// the evaluated M and f at 30 random states; returns how it solved and at
+/// how many of the states M was singular.
+fn rhs_solves_what_the_evaluator_solves(
+    name: &str,
+    src: &str,
+    solve: Option<RhsSolve>,
+) -> (RhsSolve, usize) {
+    use sinew_codegen::optimize::Derivatives;
+    use sinew_codegen::optimize::tape::{Registers, Tape};
+    let model = parse(src);
+    let program = match solve {
+        None => Program::build(&model),
+        Some(s) => Program::build_solving(&model, Derivatives::Off, s),
+    };
+    let tape = Tape::new(&program);
+    let mut regs = Registers::default();
+    let p = model.default_params();
+    let mut c = vec![0.0; program.nc];
+    tape.run(Kind::Prepare, &[], &[], &[], &p, &mut c, &mut regs)
+        .unwrap();
+    let ev = model.evaluator();
+    let n = model.nq();
+    let mut rng = Rng(7);
+    let mut singular = 0;
+    for _ in 0..30 {
+        let q: Vec<f64> = (0..n).map(|_| rng.range(-1.5, 1.5)).collect();
+        let qd: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
+        let mut xd = vec![0.0; 2 * n];
+        let rc = tape.run(Kind::Rhs, &q, &qd, &c, &[], &mut xd, &mut regs);
+        let how = program.rhs_solve;
+        let e = match (rc, ev.evaluate(&p, &q, &qd)) {
+            (Ok(()), Ok(e)) => e,
+            // A configuration where M is singular (a random tree's joint
+            // axes lined up); the rhs's pivot tolerance may still pass it.
+            (_, Err(_)) => {
+                singular += 1;
+                continue;
+            }
+            (rc, e) => panic!("{name} ({how:?}) at q = {q:?}: rhs {rc:?}, evaluator {e:?}"),
+        };
+        let scale = e.qdd.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+        for (i, (a, b)) in xd[n..].iter().zip(&e.qdd).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-10 * scale,
+                "{name} ({how:?}) qdd[{i}]: {a} vs {b}",
+            );
+        }
+    }
+    (program.rhs_solve, singular)
+}
+
 #[test]
 fn generated_rhs_of_trees_solves_what_the_evaluator_solves() {
-    // The rhs (straight-line code through the tape, with its LDLᵀ in a
-    // fill-reducing order for branched trees) against an LU solve of the
-    // evaluated M and f.
-    use sinew_codegen::optimize::tape::{Registers, Tape};
-    use sinew_codegen::optimize::{Kind, Program};
+    // LDLᵀ (in a fill-reducing order for branched trees) or the
+    // articulated-body solve, whichever the program took.
     let dir = support::root().join("tests/reference/trees");
     for name in [
         "branched_tree",
@@ -339,34 +389,48 @@ fn generated_rhs_of_trees_solves_what_the_evaluator_solves() {
         "cart_pendulum",
     ] {
         let src = std::fs::read_to_string(dir.join(format!("{name}.rs"))).unwrap();
-        let model = parse(&src);
-        assert_eq!(model.formulation, Formulation::Recursive, "{name}");
-        let program = Program::build(&model);
-        let tape = Tape::new(&program);
-        let mut regs = Registers::default();
-        let p = model.default_params();
-        let mut c = vec![0.0; program.nc];
-        tape.run(Kind::Prepare, &[], &[], &[], &p, &mut c, &mut regs)
-            .unwrap();
-        let ev = model.evaluator();
-        let n = model.nq();
-        let mut rng = Rng(7);
-        for _ in 0..30 {
-            let q: Vec<f64> = (0..n).map(|_| rng.range(-1.5, 1.5)).collect();
-            let qd: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
-            let mut xd = vec![0.0; 2 * n];
-            tape.run(Kind::Rhs, &q, &qd, &c, &[], &mut xd, &mut regs)
-                .unwrap();
-            let e = ev.evaluate(&p, &q, &qd).unwrap();
-            let scale = e.qdd.iter().fold(1.0f64, |s, x| s.max(x.abs()));
-            for (i, (a, b)) in xd[n..].iter().zip(&e.qdd).enumerate() {
-                assert!(
-                    (a - b).abs() <= 1e-10 * scale,
-                    "{name} qdd[{i}]: {a} vs {b}"
-                );
-            }
+        assert_eq!(parse(&src).formulation, Formulation::Recursive, "{name}");
+        for solve in [None, Some(RhsSolve::Ldlt), Some(RhsSolve::Articulated)] {
+            let (how, singular) = rhs_solves_what_the_evaluator_solves(name, &src, solve);
+            assert_eq!(singular, 0, "{name}");
+            assert!(solve.is_none_or(|s| s == how), "{name}");
         }
     }
+}
+
+#[test]
+fn the_articulated_body_solve_takes_long_chains_and_solves_what_lu_solves() {
+    // O(n) against the LDLᵀ's O(n³): the longer the chain, the surer the win.
+    let src = loaded_spatial_chain(20);
+    let how = rhs_solves_what_the_evaluator_solves("spatial chain 20", &src, None);
+    assert_eq!(how, (RhsSolve::Articulated, 0), "spatial chain 20");
+    let src = sinew_codegen::samples::n_link_chain(12);
+    let how = rhs_solves_what_the_evaluator_solves("planar chain 12", &src, None);
+    assert_eq!(how, (RhsSolve::Articulated, 0), "planar chain 12");
+    // Branched trees with sliders, points off the axes and several
+    // coordinates moving one body, as the random trees build them: small,
+    // so the articulated solve is asked for.
+    let mut by_tree = 0;
+    for seed in 0..80 {
+        let src = random_tree(seed);
+        let Ok(m) = parse_model(&with_formulation(&src, "recursive"), "tree.rs") else {
+            continue;
+        };
+        if m.formulation != Formulation::Recursive {
+            continue;
+        }
+        let src = with_formulation(&src, "recursive");
+        let (how, singular) = rhs_solves_what_the_evaluator_solves(
+            &format!("random tree {seed}"),
+            &src,
+            Some(RhsSolve::Articulated),
+        );
+        assert_eq!(how, RhsSolve::Articulated);
+        if singular < 10 {
+            by_tree += 1;
+        }
+    }
+    assert!(by_tree >= 50, "only {by_tree} random trees were solved");
 }
 
 #[test]

@@ -9,7 +9,7 @@
 use crate::expr::{Arena, ExprId, Symbol};
 use crate::lagrange::{Equations, lagranges_equations, quadratic_form};
 use crate::mechanics::system::System;
-use crate::mechanics::tree::TreeInput;
+use crate::mechanics::tree::{Articulated, TreeInput};
 use crate::mechanics::{FrameId, Mechanics, PointId, RigidBody};
 use crate::model::Formulation;
 
@@ -30,6 +30,9 @@ pub struct Derived {
     pub formulation: Formulation,
     /// Why that derivation was taken.
     pub reason: String,
+    /// The tree joint by joint, when the recursive derivation was taken:
+    /// the rhs may solve M q̈ = f by it instead of factoring M.
+    pub articulated: Option<Articulated>,
 }
 
 /// Why a system has no equations, at the item it is about (`None`: the
@@ -124,14 +127,16 @@ pub fn derive<S: Copy>(mech: &mut Mechanics, sys: &System<S>) -> R<Derived, S> {
             mech.tree_equations(&input).map_err(|e| e.0)
         }
     };
-    let (t, v, eqs, formulation, reason) = match tree {
+    let (t, v, eqs, formulation, reason, articulated) = match tree {
         Ok(tree) => {
             let a = &mut mech.arena;
             let v_user = a.add(&sys.potential);
             let mut forcing = Vec::with_capacity(nq);
+            let mut articulated = tree.articulated;
             for (i, (&qi, &bias)) in q.iter().zip(&tree.bias).enumerate() {
                 let dv = a.diff(v_user, Symbol::Coord(i as u32));
                 let fi = a.sub(qi, dv);
+                articulated.tau[i] = fi;
                 forcing.push(a.add2(fi, bias));
             }
             let v = a.add2(v_user, tree.gravity_potential);
@@ -146,6 +151,7 @@ pub fn derive<S: Copy>(mech: &mut Mechanics, sys: &System<S>) -> R<Derived, S> {
                 eqs,
                 Formulation::Recursive,
                 "a kinematic tree".to_string(),
+                Some(articulated),
             );
             if let Some(before) = before {
                 let tree_mech = std::mem::replace(mech, before);
@@ -157,7 +163,7 @@ pub fn derive<S: Copy>(mech: &mut Mechanics, sys: &System<S>) -> R<Derived, S> {
                         let why = format!(
                             "a kinematic tree, but Lagrange's equations are shorter here ({cost} nodes against {tree_cost})"
                         );
-                        chosen = (t, v, eqs, Formulation::Lagrange, why);
+                        chosen = (t, v, eqs, Formulation::Lagrange, why, None);
                     }
                     _ => *mech = tree_mech,
                 }
@@ -172,7 +178,7 @@ pub fn derive<S: Copy>(mech: &mut Mechanics, sys: &System<S>) -> R<Derived, S> {
                 ));
             }
             let (t, v, eqs) = lagrange(mech, sys, n_frame, &q)?;
-            (t, v, eqs, Formulation::Lagrange, why)
+            (t, v, eqs, Formulation::Lagrange, why, None)
         }
     };
     check_values(mech, sys, &eqs, t, v)?;
@@ -201,6 +207,7 @@ pub fn derive<S: Copy>(mech: &mut Mechanics, sys: &System<S>) -> R<Derived, S> {
         state_rates,
         formulation,
         reason,
+        articulated,
     })
 }
 

@@ -138,6 +138,9 @@ pub struct Model {
     /// The derivation M and f came from, and why (for `show` and the manifest).
     pub formulation: Formulation,
     pub formulation_reason: String,
+    /// The kinematic tree joint by joint, for the rhs's articulated-body
+    /// solve (set when the recursive derivation was taken).
+    pub articulated: Option<crate::mechanics::tree::Articulated>,
 }
 
 /// A first-order state of a model.

@@ -56,6 +56,7 @@ pub fn run(
         program.nodes,
         program.arena_bytes as f64 / 1e6
     );
+    println!("rhs solve: {}", program.rhs_solve.describe());
     if program.derivatives != DerivativeStatus::Generated {
         println!("derivatives {}", program.derivatives.describe());
     }

@@ -51,6 +51,7 @@ pub fn emit(p: &Program) -> String {
         "abi_symbol": format!("{}_abi_version", p.model_name),
         "trig": p.trig.name(),
         "formulation": p.formulation,
+        "rhs_solve": p.rhs_solve.name(),
         "derivatives": p.derivatives.describe(),
         "functions": functions,
     });

@@ -429,7 +429,43 @@ impl Arena {
                 let parts: Vec<ExprId> = fs.iter().map(|&f| self.pow(f, e)).collect();
                 self.mul(&parts)
             }
+            // |x|^2k = x^2k.
+            Node::Func(Func::Abs, inner) if self.is_even_integer(e) => self.pow(inner, e),
+            // (x^2k)^e = |x|^(2k e) for real x: √(x²) is |x|, with no square
+            // root on the critical path and no guard for its derivative at 0.
+            Node::Pow(inner, a) if en.is_some() && self.is_even_integer(a) => {
+                let ne = self.mul2(a, e);
+                let base = if self.is_even_integer(ne) {
+                    inner
+                } else {
+                    self.func(Func::Abs, inner)
+                };
+                self.pow(base, ne)
+            }
+            // A product of factors that are never negative takes the power
+            // factor by factor: √(k x²) = √k |x|.
+            Node::Mul(fs) if en.is_some() && fs.iter().all(|&f| self.is_nonnegative(f)) => {
+                let parts: Vec<ExprId> = fs.iter().map(|&f| self.pow(f, e)).collect();
+                self.mul(&parts)
+            }
             _ => self.intern(Node::Pow(b, e)),
+        }
+    }
+
+    fn is_even_integer(&self, e: ExprId) -> bool {
+        matches!(self.as_num(e), Some(Num::Rat(r)) if r.is_integer() && r.numer() % 2 == 0)
+    }
+
+    /// Whether `e` is ≥ 0 for every real value of its symbols, by its form:
+    /// a positive number, an even power, an absolute value.
+    fn is_nonnegative(&self, e: ExprId) -> bool {
+        if let Some(n) = self.as_num(e) {
+            return !n.is_negative();
+        }
+        match self.node(e) {
+            Node::Pow(_, a) => self.is_even_integer(*a),
+            Node::Func(Func::Abs, _) => true,
+            _ => false,
         }
     }
 
@@ -630,5 +666,33 @@ mod tests {
         let x2 = a.powi(x, 2);
         let y2 = a.powi(y, 2);
         assert_eq!(p, a.mul2(x2, y2));
+    }
+
+    #[test]
+    fn roots_of_even_powers_are_absolute_values() {
+        let mut a = Arena::new();
+        let x = a.new_param("x");
+        let y = a.new_param("y");
+        let ax = a.func(Func::Abs, x);
+        let x2 = a.powi(x, 2);
+        assert_eq!(a.sqrt(x2), ax);
+        // √(k x²) = √k |x| for a positive k; |x|² = x².
+        let k = a.float(0.0144);
+        let kx2 = a.mul2(k, x2);
+        let r = a.sqrt(kx2);
+        let k12 = a.float(0.12);
+        assert_eq!(r, a.mul2(k12, ax));
+        assert_eq!(a.powi(ax, 2), x2);
+        // (x²)^(−3/2) = |x|^−3; x⁴ under a root is x² again.
+        let m32 = a.rational(Rational::new(-3, 2).unwrap());
+        let p = a.pow(x2, m32);
+        let m3 = a.int(-3);
+        assert_eq!(p, a.pow(ax, m3));
+        let x4 = a.powi(x, 4);
+        assert_eq!(a.sqrt(x4), x2);
+        // Not when a factor may be negative: √(x² y) stays a root.
+        let x2y = a.mul2(x2, y);
+        let r = a.sqrt(x2y);
+        assert!(matches!(a.node(r), Node::Pow(..)));
     }
 }

@@ -978,6 +978,7 @@ impl Interp<'_> {
             forcing: d.forcing,
             formulation: d.formulation,
             formulation_reason: d.reason,
+            articulated: d.articulated,
         })
     }
 

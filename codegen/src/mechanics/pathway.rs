@@ -81,6 +81,11 @@ impl Mechanics {
 
     /// √x for x > 0, else 0; its derivatives are finite everywhere too.
     pub fn guarded_sqrt(&mut self, x: ExprId) -> ExprId {
+        // √(k x²) is √k |x|: no root, and |x| is finite with its derivative.
+        let plain = self.arena.sqrt(x);
+        if !matches!(self.arena.node(plain), crate::expr::Node::Pow(..)) {
+            return plain;
+        }
         let g = self.guarded(x, x);
         let r = self.arena.sqrt(g);
         let z = self.arena.zero();

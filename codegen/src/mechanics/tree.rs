@@ -55,6 +55,32 @@ pub struct TreeEquations {
     pub bias: Vec<ExprId>,
     pub kinetic_energy: ExprId,
     pub gravity_potential: ExprId,
+    /// The same tree, joint by joint, for the articulated-body solve.
+    pub articulated: Articulated,
+}
+
+/// The tree joint by joint, for solving M q̈ = f in O(n) (the
+/// articulated-body algorithm) instead of forming and factoring M.
+/// Spatial quantities are in inertial components about the fixed point:
+/// a twist is (w, u), a wrench (moment, force), and an inertia (m, h, J)
+/// maps a twist to the momentum (J w + h × u, m u − h × w).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Articulated {
+    /// The joint each coordinate hangs from (`None`: from the fixed root).
+    pub parent: Vec<Option<usize>>,
+    /// Every coordinate, parents before their children.
+    pub order: Vec<usize>,
+    /// The coordinate's own bodies (those no later coordinate moves),
+    /// summed: m, h₀, h₁, h₂, J₀₀, J₀₁, J₀₂, J₁₁, J₁₂, J₂₂.
+    pub inertia: Vec<[ExprId; 10]>,
+    /// The own bodies' gravity and inertial forces at q̈ = 0, summed:
+    /// moment₀..₂, force₀..₂.
+    pub wrench: Vec<[ExprId; 6]>,
+    /// S_j: w₀..₂, u₀..₂.
+    pub twist: Vec<[ExprId; 6]>,
+    /// The generalized forces of everything outside the tree (f minus the
+    /// bias S_jᵀ W_j); zero here, set by the caller that knows the loads.
+    pub tau: Vec<ExprId>,
 }
 
 /// Why a model is not a kinematic tree the recursive derivation can take.
@@ -622,8 +648,60 @@ impl Mechanics {
             });
         }
 
-        // Composites, children before parents.
+        // Each coordinate's own bodies, summed, for the articulated solve.
         let a = &mut k.m.arena;
+        let mut art = Articulated {
+            parent: parents.clone(),
+            order: order.clone(),
+            inertia: vec![[z; 10]; n],
+            wrench: vec![[z; 6]; n],
+            twist: (0..n)
+                .map(|j| {
+                    let (w, u) = (w_of[j], u_of[j]);
+                    [w[0], w[1], w[2], u[0], u[1], u[2]]
+                })
+                .collect(),
+            tau: vec![z; n],
+        };
+        for j in 0..n {
+            let mut parts: Vec<Vec<ExprId>> = vec![Vec::new(); 16];
+            for &b in &own[j] {
+                let x = inertia[b].expect("every body has an inertia");
+                let w = wrench[b].expect("every body has a wrench");
+                let vals = [
+                    x.m,
+                    x.h[0],
+                    x.h[1],
+                    x.h[2],
+                    x.j[0][0],
+                    x.j[0][1],
+                    x.j[0][2],
+                    x.j[1][1],
+                    x.j[1][2],
+                    x.j[2][2],
+                    w.moment[0],
+                    w.moment[1],
+                    w.moment[2],
+                    w.force[0],
+                    w.force[1],
+                    w.force[2],
+                ];
+                for (p, v) in parts.iter_mut().zip(vals) {
+                    p.push(v);
+                }
+            }
+            let sums: Vec<ExprId> = parts
+                .iter()
+                .map(|xs| {
+                    let s = a.add(xs);
+                    a.group(s)
+                })
+                .collect();
+            art.inertia[j].copy_from_slice(&sums[..10]);
+            art.wrench[j].copy_from_slice(&sums[10..]);
+        }
+
+        // Composites, children before parents.
         let zero_i = Inertia {
             m: z,
             h: [z; 3],
@@ -730,6 +808,7 @@ impl Mechanics {
             bias,
             kinetic_energy: t,
             gravity_potential: v,
+            articulated: art,
         })
     }
 }

@@ -5,9 +5,127 @@
 
 use std::collections::{HashMap, HashSet};
 
-use super::{CODE_NON_FINITE, Expr, Function, Input, Kind, Program, Stmt, Test, solve};
+use super::{
+    CODE_NON_FINITE, Expr, Function, Input, Kind, Program, Stmt, Test, articulated, solve,
+};
 use crate::expr::{Arena, Evaluator, ExprId, Func, Inputs, Node, Num, Rational, Symbol};
+use crate::mechanics::tree::Articulated;
 use crate::model::Model;
+
+/// The rhs with q̈ from M's unrolled LDLᵀ.
+fn rhs_by_ldlt(
+    arena: &mut Arena,
+    consts: &mut Consts,
+    mass_matrix: &[ExprId],
+    forcing: &[ExprId],
+    rates: &[ExprId],
+) -> Function {
+    let n = forcing.len();
+    let mut roots = Vec::new();
+    for i in 0..n {
+        for j in i..n {
+            roots.push(mass_matrix[i * n + j]);
+        }
+    }
+    roots.extend(forcing);
+    roots.extend(rates);
+    let mut lw = Lowerer::new(arena, consts, Mode::Step);
+    let values = lw.values(&roots);
+    let mut m = vec![vec![Expr::Lit(0.0); n]; n];
+    let mut it = values.into_iter();
+    for i in 0..n {
+        for j in i..n {
+            let v = it.next().expect("one value per root");
+            m[i][j] = v.clone();
+            m[j][i] = v;
+        }
+    }
+    let f: Vec<Expr> = it.by_ref().take(n).collect();
+    let zdot: Vec<Expr> = it.collect();
+    let mut stmts = std::mem::take(&mut lw.stmts);
+    let mut n_vars = lw.n_vars;
+    let qdd = solve::ldlt(&mut stmts, &mut n_vars, &m, &f, &mut |k| lw.recip_const(k));
+    lw.stmts = stmts;
+    lw.n_vars = n_vars;
+    finish_rhs(lw, qdd, zdot)
+}
+
+/// The rhs with q̈ from the articulated-body solve over the tree.
+fn rhs_by_articulated(
+    arena: &mut Arena,
+    consts: &mut Consts,
+    art: &Articulated,
+    rates: &[ExprId],
+) -> Function {
+    let n = art.parent.len();
+    let mut roots = Vec::new();
+    for j in 0..n {
+        roots.extend(art.inertia[j]);
+        roots.extend(art.wrench[j]);
+        roots.extend(art.twist[j]);
+        roots.push(art.tau[j]);
+    }
+    roots.extend(rates);
+    let mut lw = Lowerer::new(arena, consts, Mode::Step);
+    let values = lw.values(&roots);
+    let mut it = values.into_iter();
+    let mut take = |k: usize| -> Vec<Expr> { it.by_ref().take(k).collect() };
+    let mut blocks = articulated::Blocks {
+        parent: art.parent.clone(),
+        order: art.order.clone(),
+        inertia: Vec::with_capacity(n),
+        wrench: Vec::with_capacity(n),
+        twist: Vec::with_capacity(n),
+        tau: Vec::with_capacity(n),
+    };
+    for _ in 0..n {
+        blocks.inertia.push(fixed(take(10)));
+        blocks.wrench.push(fixed(take(6)));
+        blocks.twist.push(fixed(take(6)));
+        blocks.tau.push(take(1).pop().expect("one value"));
+    }
+    let zdot: Vec<Expr> = take(usize::MAX);
+    let mut stmts = std::mem::take(&mut lw.stmts);
+    let mut n_vars = lw.n_vars;
+    let qdd = articulated::solve(&mut stmts, &mut n_vars, &blocks, &mut |k| lw.recip_const(k));
+    lw.stmts = stmts;
+    lw.n_vars = n_vars;
+    let mut f = finish_rhs(lw, qdd, zdot);
+    articulated::drop_unused(&mut f.stmts);
+    f
+}
+
+fn fixed<const K: usize>(v: Vec<Expr>) -> [Expr; K] {
+    v.try_into().expect("a fixed number of values")
+}
+
+/// Stores [q̇; q̈; ż] and checks them.
+fn finish_rhs(mut lw: Lowerer<'_>, qdd: Vec<Expr>, zdot: Vec<Expr>) -> Function {
+    let n = qdd.len();
+    let nz = zdot.len();
+    for i in 0..n {
+        lw.stmts.push(Stmt::Store {
+            slot: i as u32,
+            value: Expr::Input(Input::Speed(i as u32)),
+        });
+    }
+    for (i, v) in qdd.into_iter().chain(zdot).enumerate() {
+        lw.stmts.push(Stmt::Store {
+            slot: (n + i) as u32,
+            value: v,
+        });
+    }
+    lw.stmts.push(Stmt::RequireFiniteOutputs {
+        code: CODE_NON_FINITE,
+    });
+    Function {
+        kind: Kind::Rhs,
+        stmts: lw.stmts,
+        n_out: 2 * n + nz,
+        n_vars: lw.n_vars,
+        pattern: None,
+    }
+}
 
 /// `check_parameters`: every constraint on parameters alone, lowered like
 /// `prepare` (on `p`), one condition statement each. Constraints that
@@ -87,7 +205,11 @@ pub(super) enum Mode {
     Prepare,
 }
 
-pub(super) fn build(model: &Model, derivatives: super::Derivatives) -> Program {
+pub(super) fn build(
+    model: &Model,
+    derivatives: super::Derivatives,
+    solve: Option<super::RhsSolve>,
+) -> Program {
     let mut arena = model.arena.clone();
     let mut consts = Consts::default();
     let n = model.nq();
@@ -117,55 +239,37 @@ pub(super) fn build(model: &Model, derivatives: super::Derivatives) -> Program {
         Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(forcing, Kind::Forcing, true);
     functions.push(fo);
 
-    // rhs: M's upper triangle and f as values, then the unrolled solve.
-    let mut roots = Vec::new();
-    for i in 0..n {
-        for j in i..n {
-            roots.push(mass_matrix[i * n + j]);
+    // rhs: M's upper triangle and f as values, then the unrolled LDLᵀ; for
+    // a tree also the articulated-body solve, and the shorter one is kept.
+    use super::RhsSolve;
+    let tree = model
+        .articulated
+        .as_ref()
+        .filter(|_| solve != Some(RhsSolve::Ldlt));
+    let (rhs, rhs_solve) = match tree {
+        Some(art) if solve == Some(RhsSolve::Articulated) => (
+            rhs_by_articulated(&mut arena, &mut consts, art, &rates),
+            RhsSolve::Articulated,
+        ),
+        Some(art) => {
+            // The arena is shared (lowering only looks nodes up); the
+            // constants are not, so the loser leaves none in prepare.
+            let mut c2 = consts.clone();
+            let by_ldlt = rhs_by_ldlt(&mut arena, &mut consts, mass_matrix, forcing, &rates);
+            let by_tree = rhs_by_articulated(&mut arena, &mut c2, art, &rates);
+            if by_tree.op_counts().total() < by_ldlt.op_counts().total() {
+                consts = c2;
+                (by_tree, RhsSolve::Articulated)
+            } else {
+                (by_ldlt, RhsSolve::Ldlt)
+            }
         }
-    }
-    roots.extend(forcing);
-    roots.extend(&rates);
-    let mut lw = Lowerer::new(&mut arena, &mut consts, Mode::Step);
-    let values = lw.values(&roots);
-    let mut m = vec![vec![Expr::Lit(0.0); n]; n];
-    let mut it = values.into_iter();
-    for i in 0..n {
-        for j in i..n {
-            let v = it.next().expect("one value per root");
-            m[i][j] = v.clone();
-            m[j][i] = v;
-        }
-    }
-    let f: Vec<Expr> = it.by_ref().take(n).collect();
-    let zdot: Vec<Expr> = it.collect();
-    let mut stmts = std::mem::take(&mut lw.stmts);
-    let mut n_vars = lw.n_vars;
-    let qdd = solve::ldlt(&mut stmts, &mut n_vars, &m, &f, &mut |k| lw.recip_const(k));
-    lw.stmts = stmts;
-    lw.n_vars = n_vars;
-    for i in 0..n {
-        lw.stmts.push(Stmt::Store {
-            slot: i as u32,
-            value: Expr::Input(Input::Speed(i as u32)),
-        });
-    }
-    for (i, v) in qdd.into_iter().chain(zdot).enumerate() {
-        lw.stmts.push(Stmt::Store {
-            slot: (n + i) as u32,
-            value: v,
-        });
-    }
-    lw.stmts.push(Stmt::RequireFiniteOutputs {
-        code: CODE_NON_FINITE,
-    });
-    functions.push(Function {
-        kind: Kind::Rhs,
-        stmts: lw.stmts,
-        n_out: 2 * n + nz,
-        n_vars: lw.n_vars,
-        pattern: None,
-    });
+        None => (
+            rhs_by_ldlt(&mut arena, &mut consts, mass_matrix, forcing, &rates),
+            RhsSolve::Ldlt,
+        ),
+    };
+    functions.push(rhs);
 
     functions.push(Lowerer::new(&mut arena, &mut consts, Mode::Step).store_all(
         &[energy],
@@ -237,6 +341,7 @@ pub(super) fn build(model: &Model, derivatives: super::Derivatives) -> Program {
         constraints,
         trig: crate::trig::Trig::default(),
         formulation: model.formulation.name(),
+        rhs_solve,
         model_name: model.name.clone(),
         source_file: model.file.clone(),
         nq: n,

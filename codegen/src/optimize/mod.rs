@@ -12,6 +12,7 @@
 //! **Invariant:** the IR knows nothing of mechanics or of any target
 //! language; emitters know nothing of expressions or mechanics.
 
+mod articulated;
 mod count;
 mod factor;
 mod jacobian;
@@ -240,6 +241,8 @@ pub struct Program {
     /// Which derivation M and f came from (`"recursive"` or `"lagrange"`),
     /// recorded in the manifest.
     pub formulation: &'static str,
+    /// How the rhs solves M q̈ = f; recorded in the manifest.
+    pub rhs_solve: RhsSolve,
     /// DAG nodes after optimization: the model's, the factored sums' and
     /// the derivatives' (a measure of what building the program cost).
     pub nodes: usize,
@@ -248,6 +251,34 @@ pub struct Program {
     pub arena_bytes: usize,
     /// Whether the derivative functions are in `functions`, and why not.
     pub derivatives: DerivativeStatus,
+}
+
+/// How the rhs solves M q̈ = f.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RhsSolve {
+    /// M formed and factored (LDLᵀ).
+    Ldlt,
+    /// The articulated-body solve over the kinematic tree, O(n), taken
+    /// when it is the shorter program.
+    Articulated,
+}
+
+impl RhsSolve {
+    pub fn name(self) -> &'static str {
+        match self {
+            RhsSolve::Ldlt => "ldlt",
+            RhsSolve::Articulated => "articulated",
+        }
+    }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            RhsSolve::Ldlt => "LDLT of M",
+            RhsSolve::Articulated => {
+                "articulated-body algorithm over the tree (shorter than M's LDLT here)"
+            }
+        }
+    }
 }
 
 /// Whether a program carries the derivative functions.
@@ -326,7 +357,7 @@ impl Program {
     /// implicit form included unless they exceed [`DERIVATIVE_BUDGET`]
     /// ([`Derivatives::Auto`]).
     pub fn build(model: &Model) -> Program {
-        lower::build(model, Derivatives::Auto)
+        lower::build(model, Derivatives::Auto, None)
     }
 
     /// [`Program::build`] with a choice of derivative functions (`jacobian`,
@@ -334,7 +365,14 @@ impl Program {
     /// are most of the generated code and of its compile time, and a
     /// simulation by an explicit method never calls them.
     pub fn build_with(model: &Model, derivatives: Derivatives) -> Program {
-        lower::build(model, derivatives)
+        lower::build(model, derivatives, None)
+    }
+
+    /// [`Program::build_with`] with the rhs's solve chosen rather than the
+    /// shorter one: for comparing the two. The articulated solve needs a
+    /// model derived by the recursive formulation; others keep the LDLᵀ.
+    pub fn build_solving(model: &Model, derivatives: Derivatives, solve: RhsSolve) -> Program {
+        lower::build(model, derivatives, Some(solve))
     }
 
     /// Whether the program has the derivative functions.

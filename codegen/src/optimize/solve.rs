@@ -25,7 +25,7 @@ fn mul(a: &Expr, b: &Expr) -> Expr {
 }
 
 /// `a − Σ products`, folding zeros.
-fn minus_sum(a: &Expr, products: Vec<Expr>) -> Expr {
+pub(super) fn minus_sum(a: &Expr, products: Vec<Expr>) -> Expr {
     let products: Vec<Expr> = products.into_iter().filter(|p| !is_zero(p)).collect();
     if products.is_empty() {
         return a.clone();
