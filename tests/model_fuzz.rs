@@ -825,6 +825,8 @@ fn bounded_values(
                     Func::Sinh => a.cosh(),
                     Func::Cosh => a.sinh().abs(),
                     Func::Tanh => 1.0 - v * v,
+                    // Flat between its jumps; the ends below see a jump.
+                    Func::Floor => 0.0,
                 };
                 let mut e = if ea > 0.0 { slope * ea } else { 0.0 };
                 // The ends of the argument's interval, where its error is not

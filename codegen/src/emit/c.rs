@@ -917,5 +917,6 @@ fn c_func(f: Func) -> &'static str {
         Func::Sinh => "sinh",
         Func::Cosh => "cosh",
         Func::Tanh => "tanh",
+        Func::Floor => "floor",
     }
 }

@@ -804,6 +804,7 @@ fn rust_method(f: Func) -> &'static str {
         Func::Sinh => "sinh",
         Func::Cosh => "cosh",
         Func::Tanh => "tanh",
+        Func::Floor => "floor",
     }
 }
 

@@ -517,6 +517,13 @@ impl Arena {
                         _ => a,
                     };
                 }
+                Func::Floor => {
+                    return match n {
+                        // The denominator is positive.
+                        Num::Rat(r) => self.int(r.numer().div_euclid(r.denom())),
+                        _ => self.float(x.floor()),
+                    };
+                }
                 _ => {}
             }
             let y = f.apply(x);
@@ -558,7 +565,33 @@ impl Arena {
             }
             return self.float(yn.to_f64().atan2(xn.to_f64()));
         }
+        if let Some(theta) = self.angle_of(y, x) {
+            // atan2(k sin θ, k cos θ) = θ reduced by whole turns into
+            // (−π, π]: θ + 2π ⌊(π − θ)/2π⌋. No atan2 on the critical path,
+            // and its derivative is 1, as SymPy's geodesics have it.
+            let two_pi = self.float(std::f64::consts::TAU);
+            let inv = self.float(1.0 / std::f64::consts::TAU);
+            let pi = self.float(std::f64::consts::PI);
+            let rest = self.sub(pi, theta);
+            let turns = self.mul2(rest, inv);
+            let k = self.func(Func::Floor, turns);
+            let shift = self.mul2(two_pi, k);
+            return self.add2(theta, shift);
+        }
         self.intern(Node::Atan2(y, x))
+    }
+
+    /// θ when `y` = k sin θ and `x` = k cos θ for one positive number k.
+    fn angle_of(&mut self, y: ExprId, x: ExprId) -> Option<ExprId> {
+        let (ky, sy) = self.split_coeff(y);
+        let (kx, sx) = self.split_coeff(x);
+        if ky != kx || ky.is_negative() || ky.is_zero() {
+            return None;
+        }
+        match (self.node(sy), self.node(sx)) {
+            (Node::Func(Func::Sin, a), Node::Func(Func::Cos, b)) if a == b => Some(*a),
+            _ => None,
+        }
     }
 
     /// `x` kept whole inside the sums and products it is used in (see
@@ -694,5 +727,41 @@ mod tests {
         let x2y = a.mul2(x2, y);
         let r = a.sqrt(x2y);
         assert!(matches!(a.node(r), Node::Pow(..)));
+    }
+
+    #[test]
+    fn atan2_of_a_sine_and_cosine_is_the_angle_reduced_by_whole_turns() {
+        let mut a = Arena::new();
+        let t = a.new_param("t");
+        let (s, c) = (a.func(Func::Sin, t), a.func(Func::Cos, t));
+        let k = a.float(0.5);
+        let (ks, kc) = (a.mul2(k, s), a.mul2(k, c));
+        let e = a.atan2(ks, kc);
+        assert!(
+            !a.reachable(&[e])
+                .iter()
+                .any(|&n| matches!(a.node(n), Node::Atan2(..)))
+        );
+        for i in -400..=400 {
+            let x = f64::from(i) * 0.0437 + 0.001;
+            let p = [x];
+            let inputs = crate::expr::Inputs {
+                params: &p,
+                ..Default::default()
+            };
+            let got = crate::expr::Evaluator::new(&a, &[e]).eval(&inputs)[0];
+            let want = x.sin().atan2(x.cos());
+            assert!(
+                (got - want).abs() < 1e-12,
+                "atan2(sin {x}, cos {x}): {got} vs {want}"
+            );
+        }
+        // Different factors, or a negative one, keep the atan2.
+        let m = a.float(-0.5);
+        let (ms, mc) = (a.mul2(m, s), a.mul2(m, c));
+        let e = a.atan2(ms, mc);
+        assert!(matches!(a.node(e), Node::Atan2(..)));
+        let e = a.atan2(ks, c);
+        assert!(matches!(a.node(e), Node::Atan2(..)));
     }
 }

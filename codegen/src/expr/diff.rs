@@ -128,6 +128,8 @@ impl Arena {
                         let m1 = self.int(-1);
                         self.select(u, one, m1)
                     }
+                    // Zero wherever it is differentiable.
+                    Func::Floor => self.zero(),
                 };
                 self.mul2(outer, du)
             }

@@ -68,6 +68,8 @@ pub enum Func {
     Sinh,
     Cosh,
     Tanh,
+    /// The largest integer ≤ x (the angle identities reduce by whole turns).
+    Floor,
 }
 
 impl Func {
@@ -86,6 +88,7 @@ impl Func {
             Func::Sinh => "sinh",
             Func::Cosh => "cosh",
             Func::Tanh => "tanh",
+            Func::Floor => "floor",
         }
     }
 
@@ -101,6 +104,7 @@ impl Func {
             Func::Ln => x.ln(),
             Func::Abs => x.abs(),
             Func::Sinh | Func::Cosh | Func::Tanh => crate::trig::hyperbolic(self, x),
+            Func::Floor => x.floor(),
         }
     }
 }

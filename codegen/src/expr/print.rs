@@ -291,6 +291,7 @@ impl Printer<'_> {
                 if self.latex() {
                     let s = match f {
                         Func::Abs => format!("\\left|{{{arg}}}\\right|"),
+                        Func::Floor => format!("\\left\\lfloor{{{arg}}}\\right\\rfloor"),
                         Func::Exp => format!("e^{{{arg}}}"),
                         Func::Ln => format!("\\log{{\\left({arg} \\right)}}"),
                         Func::Asin | Func::Acos | Func::Atan => {

@@ -64,7 +64,7 @@ pub(super) fn count(stmts: &[Stmt]) -> OpCounts {
                     stack.push(a);
                 }
                 Expr::Call(f, a) => {
-                    if *f == Func::Abs {
+                    if matches!(f, Func::Abs | Func::Floor) {
                         c.other += 1;
                     } else {
                         c.transcendental += 1;
