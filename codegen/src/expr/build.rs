@@ -452,6 +452,50 @@ impl Arena {
         }
     }
 
+    /// `e` with numeric factors of sums spread over their terms, in `e` and
+    /// in the terms of a sum `e`: k (a + b) → k a + k b.
+    fn spread(&mut self, e: ExprId) -> ExprId {
+        match self.node(e).clone() {
+            Node::Mul(fs) if fs.len() == 2 && self.as_num(fs[0]).is_some() => {
+                match self.node(fs[1]).clone() {
+                    Node::Add(ts) => {
+                        let k = fs[0];
+                        let ns: Vec<ExprId> = ts
+                            .iter()
+                            .map(|&t| {
+                                let kt = self.mul2(k, t);
+                                self.spread(kt)
+                            })
+                            .collect();
+                        self.add(&ns)
+                    }
+                    _ => e,
+                }
+            }
+            Node::Add(ts) => {
+                let ns: Vec<ExprId> = ts.iter().map(|&t| self.spread(t)).collect();
+                self.add(&ns)
+            }
+            _ => e,
+        }
+    }
+
+    /// −e with a sum's terms negated one by one, so that adding it to an
+    /// equal sum collects to zero (`neg` keeps −(a + b) whole).
+    fn negated_terms(&mut self, e: ExprId) -> ExprId {
+        match self.node(e).clone() {
+            Node::Add(ts) => {
+                let ns: Vec<ExprId> = ts.iter().map(|&t| self.neg(t)).collect();
+                self.add(&ns)
+            }
+            _ => self.neg(e),
+        }
+    }
+
+    fn is_zero_num(&self, e: ExprId) -> bool {
+        self.as_num(e).is_some_and(|n| n.is_zero())
+    }
+
     fn is_even_integer(&self, e: ExprId) -> bool {
         matches!(self.as_num(e), Some(Num::Rat(r)) if r.is_integer() && r.numer() % 2 == 0)
     }
@@ -565,20 +609,81 @@ impl Arena {
             }
             return self.float(yn.to_f64().atan2(xn.to_f64()));
         }
+        // A choice made by the parameters alone is taken outside: each
+        // branch may then simplify, and the branch is the same every call.
+        for (i, e) in [y, x].into_iter().enumerate() {
+            if let Node::Select(c, a, b) = *self.node(e)
+                && self.is_parameter_only(c)
+            {
+                let (ya, xa, yb, xb) = if i == 0 { (a, x, b, x) } else { (y, a, y, b) };
+                let ta = self.atan2(ya, xa);
+                let tb = self.atan2(yb, xb);
+                return self.select(c, ta, tb);
+            }
+        }
         if let Some(theta) = self.angle_of(y, x) {
-            // atan2(k sin θ, k cos θ) = θ reduced by whole turns into
-            // (−π, π]: θ + 2π ⌊(π − θ)/2π⌋. No atan2 on the critical path,
-            // and its derivative is 1, as SymPy's geodesics have it.
-            let two_pi = self.float(std::f64::consts::TAU);
-            let inv = self.float(1.0 / std::f64::consts::TAU);
-            let pi = self.float(std::f64::consts::PI);
-            let rest = self.sub(pi, theta);
-            let turns = self.mul2(rest, inv);
-            let k = self.func(Func::Floor, turns);
-            let shift = self.mul2(two_pi, k);
-            return self.add2(theta, shift);
+            // atan2(k sin θ, k cos θ) = θ reduced by whole turns: no atan2
+            // on the critical path, and its derivative is 1, as SymPy's
+            // geodesics have it.
+            return self.whole_turns(theta);
+        }
+        if let Some((q, b, a)) = self.turning_with(y, x) {
+            // (x, y) = R(q) (a, b) with a, b free of q: its angle is q plus
+            // the angle of (a, b), which is typically parameter-only (a
+            // point fixed in a frame turning by q) and goes to prepare.
+            let phi = self.atan2(b, a);
+            let angle = self.add2(q, phi);
+            return self.whole_turns(angle);
         }
         self.intern(Node::Atan2(y, x))
+    }
+
+    /// θ reduced by whole turns into atan2's range (−π, π]:
+    /// θ + 2π ⌊(π − θ)/2π⌋.
+    fn whole_turns(&mut self, theta: ExprId) -> ExprId {
+        let two_pi = self.float(std::f64::consts::TAU);
+        let inv = self.float(1.0 / std::f64::consts::TAU);
+        let pi = self.float(std::f64::consts::PI);
+        let rest = self.sub(pi, theta);
+        let turns = self.mul2(rest, inv);
+        let k = self.func(Func::Floor, turns);
+        let shift = self.mul2(two_pi, k);
+        self.add2(theta, shift)
+    }
+
+    /// A coordinate q with (x, y) = R(q) (a, b), and (q, b, a): exactly
+    /// when ∂x/∂q = −y and ∂y/∂q = x as identities of the DAG (then (x, y)
+    /// turns rigidly with q, and (a, b) is its value at q = 0).
+    fn turning_with(&mut self, y: ExprId, x: ExprId) -> Option<(ExprId, ExprId, ExprId)> {
+        let coords: Vec<u32> = self
+            .reachable(&[x, y])
+            .into_iter()
+            .filter_map(|e| match self.node(e) {
+                Node::Sym(Symbol::Coord(i)) => Some(*i),
+                _ => None,
+            })
+            .collect();
+        for i in coords {
+            let q = Symbol::Coord(i);
+            // Sums collect like terms, so an identity folds to zero once
+            // numeric factors of sums are spread over their terms.
+            let dx = self.diff(x, q);
+            let dy = self.diff(y, q);
+            let (dx, dy, ys) = (self.spread(dx), self.spread(dy), self.spread(y));
+            let nx = self.spread(x);
+            let nx = self.negated_terms(nx);
+            let (sx, sy) = (self.add2(dx, ys), self.add2(dy, nx));
+            if !(self.is_zero_num(sx) && self.is_zero_num(sy)) {
+                continue;
+            }
+            let zero = self.zero();
+            let at_zero: HashMap<Symbol, ExprId> = [(q, zero)].into_iter().collect();
+            let a = self.substitute(x, &at_zero);
+            let b = self.substitute(y, &at_zero);
+            let qe = self.sym(q);
+            return Some((qe, b, a));
+        }
+        None
     }
 
     /// θ when `y` = k sin θ and `x` = k cos θ for one positive number k.
@@ -763,5 +868,66 @@ mod tests {
         assert!(matches!(a.node(e), Node::Atan2(..)));
         let e = a.atan2(ks, c);
         assert!(matches!(a.node(e), Node::Atan2(..)));
+    }
+
+    #[test]
+    fn the_angle_of_a_point_turning_with_a_coordinate_is_the_coordinate_plus_a_constant() {
+        let mut a = Arena::new();
+        let q = a.new_coord("q");
+        let r = a.new_coord("r");
+        let pa = a.new_param("a");
+        let pb = a.new_param("b");
+        let pc = a.new_param("c");
+        let (s, c) = (a.func(Func::Sin, q), a.func(Func::Cos, q));
+        // (x, y) = R(q) (a, b r): b r is free of q, so r may stay.
+        let br = a.mul2(pb, r);
+        let ac = a.mul2(pa, c);
+        let bs = a.mul2(br, s);
+        let x = a.sub(ac, bs);
+        let as_ = a.mul2(pa, s);
+        let bc = a.mul2(br, c);
+        let y = a.add2(as_, bc);
+        // Behind a choice made by a parameter alone, as the pathways guard.
+        let one = a.one();
+        let xg = a.select(pc, x, one);
+        let turned = a.atan2(y, x);
+        let atan2_of_q = a
+            .reachable(&[turned])
+            .into_iter()
+            .any(|n| match *a.node(n) {
+                Node::Atan2(u, v) => {
+                    a.may_contain(u, Symbol::Coord(0)) || a.may_contain(v, Symbol::Coord(0))
+                }
+                _ => false,
+            });
+        assert!(!atan2_of_q, "an atan2 of q is left");
+        let e = a.atan2(y, xg);
+        assert!(matches!(*a.node(e), Node::Select(cc, t, _) if cc == pc && t == turned));
+        for i in 0..200 {
+            let t = f64::from(i) * 0.173 - 17.0;
+            let (av, bv, rv) = (
+                0.3 + 0.01 * f64::from(i % 7),
+                -0.2 + 0.05 * f64::from(i % 9),
+                0.5 + 0.1 * f64::from(i % 5),
+            );
+            let cv = if i % 3 == 0 { -1.0 } else { 1.0 };
+            let (p, qs) = ([av, bv, cv], [t, rv]);
+            let inputs = crate::expr::Inputs {
+                params: &p,
+                q: &qs,
+                ..Default::default()
+            };
+            let got = crate::expr::Evaluator::new(&a, &[e]).eval(&inputs)[0];
+            let (xv, yv) = (
+                av * t.cos() - bv * rv * t.sin(),
+                av * t.sin() + bv * rv * t.cos(),
+            );
+            let want = if cv > 0.0 {
+                yv.atan2(xv)
+            } else {
+                yv.atan2(1.0)
+            };
+            assert!((got - want).abs() < 1e-12, "q = {t}: {got} vs {want}");
+        }
     }
 }
