@@ -609,16 +609,19 @@ impl Arena {
             }
             return self.float(yn.to_f64().atan2(xn.to_f64()));
         }
-        // A choice made by the parameters alone is taken outside: each
-        // branch may then simplify, and the branch is the same every call.
+        // Behind a choice made by the parameters alone (a pathway's guard):
+        // when the chosen branch turns with a coordinate, the choice is
+        // taken outside, so that branch loses its atan2.
         for (i, e) in [y, x].into_iter().enumerate() {
             if let Node::Select(c, a, b) = *self.node(e)
                 && self.is_parameter_only(c)
             {
                 let (ya, xa, yb, xb) = if i == 0 { (a, x, b, x) } else { (y, a, y, b) };
-                let ta = self.atan2(ya, xa);
-                let tb = self.atan2(yb, xb);
-                return self.select(c, ta, tb);
+                if self.turning_with(ya, xa).is_some() {
+                    let ta = self.atan2(ya, xa);
+                    let tb = self.atan2(yb, xb);
+                    return self.select(c, ta, tb);
+                }
             }
         }
         if let Some(theta) = self.angle_of(y, x) {
