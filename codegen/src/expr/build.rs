@@ -641,6 +641,33 @@ impl Arena {
         self.intern(Node::Atan2(y, x))
     }
 
+    /// The angle of (x, y) in [0, 2π): atan2 shifted by 2π where it is
+    /// negative (SymPy's `_directional_atan`). For a point turning with an
+    /// angle θ this is θ − 2π ⌊θ/2π⌋: one floor, no atan2 and no select.
+    pub fn atan2_turn(&mut self, y: ExprId, x: ExprId) -> ExprId {
+        let theta = match self.angle_of(y, x) {
+            Some(t) => Some(t),
+            None => self.turning_with(y, x).map(|(q, b, a)| {
+                let phi = self.atan2(b, a);
+                self.add2(q, phi)
+            }),
+        };
+        if let Some(theta) = theta {
+            let two_pi = self.float(std::f64::consts::TAU);
+            let inv = self.float(1.0 / std::f64::consts::TAU);
+            let turns = self.mul2(theta, inv);
+            let k = self.func(Func::Floor, turns);
+            let shift = self.mul2(two_pi, k);
+            return self.sub(theta, shift);
+        }
+        let raw = self.atan2(y, x);
+        let two_pi = self.float(std::f64::consts::TAU);
+        let wrapped = self.add2(raw, two_pi);
+        // atan2 < 0 → shift by 2π; select tests `−atan2 > 0`.
+        let neg = self.neg(raw);
+        self.select(neg, wrapped, raw)
+    }
+
     /// θ reduced by whole turns into atan2's range (−π, π]:
     /// θ + 2π ⌊(π − θ)/2π⌋.
     fn whole_turns(&mut self, theta: ExprId) -> ExprId {
@@ -931,6 +958,45 @@ mod tests {
                 yv.atan2(1.0)
             };
             assert!((got - want).abs() < 1e-12, "q = {t}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn the_turning_angle_is_atan2_shifted_into_zero_to_two_pi() {
+        let mut a = Arena::new();
+        let t = a.new_param("t");
+        let k = a.new_param("k");
+        let (s, c) = (a.func(Func::Sin, t), a.func(Func::Cos, t));
+        // A plain pair, and one no identity takes (k sin t over cos t).
+        let turn = a.atan2_turn(s, c);
+        assert!(
+            !a.reachable(&[turn])
+                .iter()
+                .any(|&n| matches!(a.node(n), Node::Atan2(..) | Node::Select(..)))
+        );
+        let ks = a.mul2(k, s);
+        let other = a.atan2_turn(ks, c);
+        for i in -300i32..=300 {
+            let x = f64::from(i) * 0.0613 + 0.002;
+            let kv = 0.5 + f64::from(i.rem_euclid(5)) * 0.3;
+            let p = [x, kv];
+            let inputs = crate::expr::Inputs {
+                params: &p,
+                ..Default::default()
+            };
+            let v = crate::expr::Evaluator::new(&a, &[turn, other]).eval(&inputs);
+            for (got, (yy, xx)) in v
+                .into_iter()
+                .zip([(x.sin(), x.cos()), (kv * x.sin(), x.cos())])
+            {
+                let raw = yy.atan2(xx);
+                let want = if raw < 0.0 {
+                    raw + std::f64::consts::TAU
+                } else {
+                    raw
+                };
+                assert!((got - want).abs() < 1e-12, "t = {x}: {got} vs {want}");
+            }
         }
     }
 }

@@ -124,12 +124,7 @@ impl Mechanics {
         let cr = self.cross(&u1, &u2);
         let num = self.dot(&cr, axis);
         let den = self.dot(&u1, &u2);
-        let raw = self.arena.atan2(num, den);
-        let two_pi = self.arena.float(std::f64::consts::TAU);
-        let wrapped = self.arena.add2(raw, two_pi);
-        // atan2 < 0 → shift by 2π; select tests `−atan2 > 0`.
-        let neg = self.arena.neg(raw);
-        Ok(self.arena.select(neg, wrapped, raw))
+        Ok(self.arena.atan2_turn(num, den))
     }
 
     /// Unit vectors along the geodesic at its two ends, pointing away from
