@@ -657,6 +657,33 @@ fn sweep_reports_bad_input_in_one_line() {
 }
 
 #[test]
+fn simulate_locates_where_an_angle_reduced_by_whole_turns_jumps() {
+    // The cylinder's wrap angle is α − 2π⌊α/2π⌋ (no atan2): it jumps where
+    // the particle passes the fixed end, so those times must be events too.
+    let model = support::model_path("cylinder_muscle");
+    let dir = temp_dir("switch-floor");
+    let (code, out, err) = sinew(
+        &[
+            "simulate",
+            model.to_str().unwrap(),
+            "--t-end",
+            "10",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    let _ = std::fs::remove_dir_all(dir);
+    assert_eq!(code, 0, "{err}");
+    let located: usize = out
+        .split(", ")
+        .find_map(|s| s.strip_suffix(" switches located"))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no switches reported: {out}"));
+    assert!(located >= 50, "{out}");
+}
+
+#[test]
 fn simulate_locates_contact_switches_and_keeps_the_tolerance_across_them() {
     // The wrapped seed's strands touch and leave the bone about twice a
     // second: each change of formula is located and the run restarts there.

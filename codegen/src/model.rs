@@ -328,28 +328,44 @@ impl Model {
     }
 
     /// The state-dependent switching functions of the equations of motion:
-    /// the conditions of every `piecewise` (a path's contact, its side) and
-    /// the arguments of every `abs` that M or f reach. Where one changes
-    /// sign the equations change formula, so integrators stop there and
-    /// restart (`sinew simulate` locates them as events).
-    pub fn switching_functions(&self) -> Vec<ExprId> {
+    /// the conditions of every `piecewise` (a path's contact, its side),
+    /// the arguments of every `abs`, and sin(π u) for every ⌊u⌋ (an angle
+    /// reduced by whole turns jumps where u crosses an integer) that M or f
+    /// reach. Where one changes sign the equations change formula, so
+    /// integrators stop there and restart (`sinew simulate` locates them as
+    /// events). They live in a copy of the model's arena, which the floors'
+    /// sines are added to.
+    pub fn switching_functions(&self) -> (crate::expr::Arena, Vec<ExprId>) {
         use crate::expr::{Func, Node};
+        let mut arena = self.arena.clone();
         let mut roots = self.mass_matrix.clone();
         roots.extend(&self.forcing);
-        let mut out: Vec<ExprId> = self
-            .arena
+        let mut floors = Vec::new();
+        let mut out: Vec<ExprId> = arena
             .reachable(&roots)
             .into_iter()
-            .filter_map(|e| match self.arena.node(e) {
+            .filter_map(|e| match arena.node(e) {
                 Node::Select(c, _, _) => Some(*c),
                 Node::Func(Func::Abs, x) => Some(*x),
+                Node::Func(Func::Floor, x) => {
+                    floors.push(*x);
+                    None
+                }
                 _ => None,
             })
-            .filter(|&c| !self.arena.is_parameter_only(c))
+            .filter(|&c| !arena.is_parameter_only(c))
             .collect();
+        for u in floors {
+            if arena.is_parameter_only(u) {
+                continue;
+            }
+            let pi = arena.float(std::f64::consts::PI);
+            let arg = arena.mul2(pi, u);
+            out.push(arena.func(Func::Sin, arg));
+        }
         out.sort_unstable();
         out.dedup();
-        out
+        (arena, out)
     }
 
     /// A compiled evaluator for repeated numeric evaluation.

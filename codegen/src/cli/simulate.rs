@@ -671,9 +671,9 @@ struct Switches<'a> {
 
 impl<'a> Switches<'a> {
     fn new(model: &Model, params: &[f64], inputs: &'a Inputs) -> Switches<'a> {
-        let fns = model.switching_functions();
+        let (arena, fns) = model.switching_functions();
         Switches {
-            eval: sinew_codegen::expr::Evaluator::new(&model.arena, &fns),
+            eval: sinew_codegen::expr::Evaluator::new(&arena, &fns),
             params: params.to_vec(),
             n: model.nq(),
             signs: Vec::new(),
