@@ -656,6 +656,14 @@ fn sweep_reports_bad_input_in_one_line() {
     }
 }
 
+/// The "N switches located" of a simulate summary.
+fn switches_located(out: &str) -> usize {
+    out.split(", ")
+        .find_map(|s| s.strip_suffix(" switches located"))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no switches reported: {out}"))
+}
+
 #[test]
 fn simulate_locates_where_an_angle_reduced_by_whole_turns_jumps() {
     // The cylinder's wrap angle is α − 2π⌊α/2π⌋ (no atan2): it jumps where
@@ -675,11 +683,7 @@ fn simulate_locates_where_an_angle_reduced_by_whole_turns_jumps() {
     );
     let _ = std::fs::remove_dir_all(dir);
     assert_eq!(code, 0, "{err}");
-    let located: usize = out
-        .split(", ")
-        .find_map(|s| s.strip_suffix(" switches located"))
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("no switches reported: {out}"));
+    let located = switches_located(&out);
     assert!(located >= 50, "{out}");
 }
 
@@ -714,11 +718,7 @@ fn simulate_locates_contact_switches_and_keeps_the_tolerance_across_them() {
     };
     let (out, coarse) = run("1e-10", "switch-coarse");
     let (_, fine) = run("1e-13", "switch-fine");
-    let located: usize = out
-        .split(", ")
-        .find_map(|s| s.strip_suffix(" switches located"))
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("no switches reported: {out}"));
+    let located = switches_located(&out);
     assert!(located >= 10, "{out}");
     let drift: f64 = out
         .split("max relative energy drift ")

@@ -293,25 +293,25 @@ fn var(v: u32) -> Ident {
     format_ident!("t{}", v)
 }
 
-/// `x`, `u` and `c` as a function's parameter names, `_`-prefixed where
-/// the function does not read them.
+/// `name` as a parameter name, `_`-prefixed when the function reads none
+/// of the inputs `pred` picks.
+fn arg_name(used: &[Input], name: &str, pred: impl Fn(&Input) -> bool) -> Ident {
+    if used.iter().any(pred) {
+        format_ident!("{name}")
+    } else {
+        format_ident!("_{name}")
+    }
+}
+
+/// `x`, `u` and `c` as a function's parameter names (see [`arg_name`]).
 fn state_args(f: &Function) -> [Ident; 3] {
     let used = crate::optimize::inputs_used(f);
-    let uses = |pred: &dyn Fn(&Input) -> bool| used.iter().any(pred);
-    let arg = |name: &str, used: bool| {
-        if used {
-            format_ident!("{name}")
-        } else {
-            format_ident!("_{name}")
-        }
-    };
     [
-        arg(
-            "x",
-            uses(&|i| matches!(i, Input::Coord(_) | Input::Speed(_) | Input::State(_))),
-        ),
-        arg("u", uses(&|i| matches!(i, Input::U(_)))),
-        arg("c", uses(&|i| matches!(i, Input::Const(_)))),
+        arg_name(&used, "x", |i| {
+            matches!(i, Input::Coord(_) | Input::Speed(_) | Input::State(_))
+        }),
+        arg_name(&used, "u", |i| matches!(i, Input::U(_))),
+        arg_name(&used, "c", |i| matches!(i, Input::Const(_))),
     ]
 }
 
@@ -320,14 +320,6 @@ fn function(p: &Program, f: &Function) -> TokenStream {
     let (nq, nx, np, nc, nu) = (u(p.nq), u(p.nx()), u(p.np), u(p.nc), u(p.nu));
     let nqq = u(p.nq * p.nq);
     let used = crate::optimize::inputs_used(f);
-    let uses = |pred: &dyn Fn(&Input) -> bool| used.iter().any(pred);
-    let arg = |name: &str, used: bool| {
-        if used {
-            format_ident!("{name}")
-        } else {
-            format_ident!("_{name}")
-        }
-    };
     let [x_arg, u_arg, c_arg] = state_args(f);
     let body = body(p, f);
     let doc = match f.kind {
@@ -356,7 +348,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
     };
     match f.kind {
         Kind::Prepare => {
-            let p_arg = arg("p", uses(&|i| matches!(i, Input::Param(_))));
+            let p_arg = arg_name(&used, "p", |i| matches!(i, Input::Param(_)));
             let mutc = if p.nc > 0 { quote!(mut) } else { quote!() };
             quote! {
                 #[doc = #doc]
@@ -369,7 +361,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             }
         }
         Kind::MassMatrix => {
-            let q = arg("q", uses(&|i| matches!(i, Input::Coord(_))));
+            let q = arg_name(&used, "q", |i| matches!(i, Input::Coord(_)));
             quote! {
                 #[doc = #doc]
                 #[inline]
@@ -427,7 +419,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             }
         }
         Kind::CheckParameters => {
-            let p_arg = arg("p", uses(&|i| matches!(i, Input::Param(_))));
+            let p_arg = arg_name(&used, "p", |i| matches!(i, Input::Param(_)));
             quote! {
                 #[doc = #doc]
                 #[inline]
@@ -447,7 +439,7 @@ fn function(p: &Program, f: &Function) -> TokenStream {
             let n_out = u(f.n_out);
             let mutout = if f.n_out > 0 { quote!(mut) } else { quote!() };
             let xdot = if f.kind.reads_rate() {
-                let a = arg("xdot", uses(&|i| matches!(i, Input::Rate(_))));
+                let a = arg_name(&used, "xdot", |i| matches!(i, Input::Rate(_)));
                 quote!(#a: &[f64; #nx],)
             } else {
                 quote!()

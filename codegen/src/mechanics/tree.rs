@@ -64,23 +64,62 @@ pub struct TreeEquations {
 /// Spatial quantities are in inertial components about the fixed point:
 /// a twist is (w, u), a wrench (moment, force), and an inertia (m, h, J)
 /// maps a twist to the momentum (J w + h × u, m u − h × w).
+/// `T` is the DAG's node id here; the optimizer maps it to its leaves.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Articulated {
+pub struct Articulated<T = ExprId> {
     /// The joint each coordinate hangs from (`None`: from the fixed root).
     pub parent: Vec<Option<usize>>,
     /// Every coordinate, parents before their children.
     pub order: Vec<usize>,
     /// The coordinate's own bodies (those no later coordinate moves),
     /// summed: m, h₀, h₁, h₂, J₀₀, J₀₁, J₀₂, J₁₁, J₁₂, J₂₂.
-    pub inertia: Vec<[ExprId; 10]>,
+    pub inertia: Vec<[T; 10]>,
     /// The own bodies' gravity and inertial forces at q̈ = 0, summed:
     /// moment₀..₂, force₀..₂.
-    pub wrench: Vec<[ExprId; 6]>,
+    pub wrench: Vec<[T; 6]>,
     /// S_j: w₀..₂, u₀..₂.
-    pub twist: Vec<[ExprId; 6]>,
+    pub twist: Vec<[T; 6]>,
     /// The generalized forces of everything outside the tree (f minus the
     /// bias S_jᵀ W_j); zero here, set by the caller that knows the loads.
-    pub tau: Vec<ExprId>,
+    pub tau: Vec<T>,
+}
+
+impl<T: Clone> Articulated<T> {
+    /// Every value, joint by joint: inertia, wrench, twist, τ.
+    pub fn values(&self) -> Vec<T> {
+        let mut out = Vec::new();
+        for j in 0..self.parent.len() {
+            out.extend(self.inertia[j].iter().cloned());
+            out.extend(self.wrench[j].iter().cloned());
+            out.extend(self.twist[j].iter().cloned());
+            out.push(self.tau[j].clone());
+        }
+        out
+    }
+
+    /// The same tree with its values replaced, in [`Articulated::values`]'s
+    /// order, by `new`.
+    pub fn with_values<U>(&self, new: impl IntoIterator<Item = U>) -> Articulated<U> {
+        let mut it = new.into_iter();
+        let mut next = || it.next().expect("one value per value");
+        let n = self.parent.len();
+        let (mut inertia, mut wrench, mut twist, mut tau) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..n {
+            inertia.push(std::array::from_fn(|_| next()));
+            wrench.push(std::array::from_fn(|_| next()));
+            twist.push(std::array::from_fn(|_| next()));
+            tau.push(next());
+        }
+        Articulated {
+            parent: self.parent.clone(),
+            order: self.order.clone(),
+            inertia,
+            wrench,
+            twist,
+            tau,
+        }
+    }
 }
 
 /// Why a model is not a kinematic tree the recursive derivation can take.

@@ -13,23 +13,12 @@
 // Matrix code reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::solve::{bind, is_zero, minus_sum};
-use super::{CODE_SINGULAR, Expr, Input, Stmt};
+use super::solve::{bind, is_zero, minus_sum, mul, reciprocal};
+use super::{CODE_SINGULAR, Expr, Stmt};
+use crate::mechanics::tree::Articulated;
 
-/// The tree's blocks as leaves of the program.
-pub(super) struct Blocks {
-    pub parent: Vec<Option<usize>>,
-    /// Parents before children.
-    pub order: Vec<usize>,
-    /// Per joint: m, h₀..₂, J₀₀, J₀₁, J₀₂, J₁₁, J₁₂, J₂₂ of its own bodies.
-    pub inertia: Vec<[Expr; 10]>,
-    /// Per joint: the own bodies' wrench (moment, force) at q̈ = 0.
-    pub wrench: Vec<[Expr; 6]>,
-    /// Per joint: its twist S_j = (w, u).
-    pub twist: Vec<[Expr; 6]>,
-    /// Per joint: the generalized force from outside the tree.
-    pub tau: Vec<Expr>,
-}
+/// The tree with the program's leaves for its values.
+pub(super) type Blocks = Articulated<Expr>;
 
 type Sym6 = [[Expr; 6]; 6];
 
@@ -43,17 +32,6 @@ fn zeros6() -> [Expr; 6] {
 
 fn zeros66() -> Sym6 {
     std::array::from_fn(|_| zeros6())
-}
-
-fn mul(a: &Expr, b: &Expr) -> Expr {
-    match (a, b) {
-        _ if is_zero(a) || is_zero(b) => zero(),
-        (Expr::Lit(x), _) if *x == 1.0 => b.clone(),
-        (_, Expr::Lit(y)) if *y == 1.0 => a.clone(),
-        (Expr::Lit(x), _) if *x == -1.0 => Expr::Neg(Box::new(b.clone())),
-        (_, Expr::Lit(y)) if *y == -1.0 => Expr::Neg(Box::new(a.clone())),
-        _ => Expr::Mul(vec![a.clone(), b.clone()]),
-    }
 }
 
 /// Σ ±terms, folding zeros; `true` subtracts.
@@ -178,15 +156,7 @@ pub(super) fn solve(
                 code: CODE_SINGULAR,
             }),
         }
-        inv_d[j] = match &d {
-            Expr::Lit(v) => Expr::Lit(1.0 / v),
-            Expr::Input(Input::Const(k)) => Expr::Input(Input::Const(recip_const(*k))),
-            d => leaf(
-                stmts,
-                n_vars,
-                Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(d.clone())),
-            ),
-        };
+        inv_d[j] = reciprocal(stmts, n_vars, &d, recip_const);
         let sp = dot(s, &pa);
         rest[j] = leaf(stmts, n_vars, minus_sum(&t.tau[j], vec![sp]));
         if t.parent[j].is_some() {

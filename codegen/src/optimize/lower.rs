@@ -57,34 +57,13 @@ fn rhs_by_articulated(
     art: &Articulated,
     rates: &[ExprId],
 ) -> Function {
-    let n = art.parent.len();
-    let mut roots = Vec::new();
-    for j in 0..n {
-        roots.extend(art.inertia[j]);
-        roots.extend(art.wrench[j]);
-        roots.extend(art.twist[j]);
-        roots.push(art.tau[j]);
-    }
+    let mut roots = art.values();
+    let n_tree = roots.len();
     roots.extend(rates);
     let mut lw = Lowerer::new(arena, consts, Mode::Step);
-    let values = lw.values(&roots);
-    let mut it = values.into_iter();
-    let mut take = |k: usize| -> Vec<Expr> { it.by_ref().take(k).collect() };
-    let mut blocks = articulated::Blocks {
-        parent: art.parent.clone(),
-        order: art.order.clone(),
-        inertia: Vec::with_capacity(n),
-        wrench: Vec::with_capacity(n),
-        twist: Vec::with_capacity(n),
-        tau: Vec::with_capacity(n),
-    };
-    for _ in 0..n {
-        blocks.inertia.push(fixed(take(10)));
-        blocks.wrench.push(fixed(take(6)));
-        blocks.twist.push(fixed(take(6)));
-        blocks.tau.push(take(1).pop().expect("one value"));
-    }
-    let zdot: Vec<Expr> = take(usize::MAX);
+    let mut values = lw.values(&roots);
+    let zdot = values.split_off(n_tree);
+    let blocks = art.with_values(values);
     let mut stmts = std::mem::take(&mut lw.stmts);
     let mut n_vars = lw.n_vars;
     let qdd = articulated::solve(&mut stmts, &mut n_vars, &blocks, &mut |k| lw.recip_const(k));
@@ -93,10 +72,6 @@ fn rhs_by_articulated(
     let mut f = finish_rhs(lw, qdd, zdot);
     articulated::drop_unused(&mut f.stmts);
     f
-}
-
-fn fixed<const K: usize>(v: Vec<Expr>) -> [Expr; K] {
-    v.try_into().expect("a fixed number of values")
 }
 
 /// Stores [q̇; q̈; ż] and checks them.

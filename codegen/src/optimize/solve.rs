@@ -15,11 +15,14 @@ pub(super) fn is_zero(e: &Expr) -> bool {
     matches!(e, Expr::Lit(v) if *v == 0.0)
 }
 
-fn mul(a: &Expr, b: &Expr) -> Expr {
+/// a·b, folding zeros and unit factors.
+pub(super) fn mul(a: &Expr, b: &Expr) -> Expr {
     match (a, b) {
         _ if is_zero(a) || is_zero(b) => Expr::Lit(0.0),
         (Expr::Lit(x), _) if *x == 1.0 => b.clone(),
         (_, Expr::Lit(y)) if *y == 1.0 => a.clone(),
+        (Expr::Lit(x), _) if *x == -1.0 => Expr::Neg(Box::new(b.clone())),
+        (_, Expr::Lit(y)) if *y == -1.0 => Expr::Neg(Box::new(a.clone())),
         _ => Expr::Mul(vec![a.clone(), b.clone()]),
     }
 }
@@ -52,6 +55,25 @@ pub(super) fn bind(stmts: &mut Vec<Stmt>, n_vars: &mut u32, value: Expr) -> Expr
             stmts.push(Stmt::Let { var, value });
             Expr::Var(var)
         }
+    }
+}
+
+/// 1/d as a leaf: folded for a literal, a constant from prepare for a
+/// constant, else one division bound to a temporary.
+pub(super) fn reciprocal(
+    stmts: &mut Vec<Stmt>,
+    n_vars: &mut u32,
+    d: &Expr,
+    recip_const: &mut dyn FnMut(u32) -> u32,
+) -> Expr {
+    match d {
+        Expr::Lit(v) => Expr::Lit(1.0 / v),
+        Expr::Input(Input::Const(k)) => Expr::Input(Input::Const(recip_const(*k))),
+        d => bind(
+            stmts,
+            n_vars,
+            Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(d.clone())),
+        ),
     }
 }
 
@@ -170,15 +192,7 @@ impl Factors {
         if let Some(r) = &self.inv_d[j] {
             return r.clone();
         }
-        let r = match &self.d[j] {
-            Expr::Lit(v) => Expr::Lit(1.0 / v),
-            Expr::Input(Input::Const(k)) => Expr::Input(Input::Const(recip_const(*k))),
-            d => bind(
-                stmts,
-                n_vars,
-                Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(d.clone())),
-            ),
-        };
+        let r = reciprocal(stmts, n_vars, &self.d[j], recip_const);
         self.inv_d[j] = Some(r.clone());
         r
     }
