@@ -452,6 +452,26 @@ fn a_kernel_function_no_statement_calls_is_not_emitted() {
     );
 }
 
+#[test]
+fn a_lone_sin_is_libms_and_leaves_the_kernel_out() {
+    // The kernel computes sin and cos together; for one of them alone it
+    // cost 3 ns more than glibc's sin (zoo_bench, driven_pendulum: 10.1 ns
+    // with the kernel, 7.4 with libm), so only sin/cos pairs take it.
+    let src = std::fs::read_to_string(support::model_path("driven_pendulum")).unwrap();
+    let program = Program::build(&sinew_codegen::parse_model(&src, "d.rs").unwrap());
+    assert!(program.calls(sinew_codegen::expr::Func::Sin));
+    assert!(!program.uses_sin_cos(), "the pendulum needs no cos");
+    let files = render(&program, true, true, false);
+    for (ext, text) in &files {
+        if *ext == "c" || *ext == "rs" {
+            assert!(!text.contains("sincos"), "{ext}: the kernel is emitted");
+        }
+    }
+    let c = &files.iter().find(|(ext, _)| *ext == "c").unwrap().1;
+    assert!(c.contains("sin(x[0])"));
+    check("driven_pendulum", &src);
+}
+
 /// A harness that sweeps the coordinates over a quasi-random set of states
 /// (and q = 0 exactly) with FP traps on: invalid operations, division by
 /// zero and overflow kill the process with SIGFPE.

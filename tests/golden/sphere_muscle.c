@@ -117,12 +117,6 @@ static inline void sphere_muscle_sincos2(double x0, double x1, double *s0, doubl
 #endif
 }
 
-static inline double sphere_muscle_sin(double x) {
-    double s, c;
-    sphere_muscle_sincos(x, &s, &c);
-    return s;
-}
-
 /* Finite by the bits: under -ffinite-math-only (-ffast-math, -Ofast)
    compilers fold isfinite() to true, and the error codes would go. */
 static inline int sphere_muscle_finite(double v) {
@@ -165,7 +159,7 @@ void sphere_muscle_prepare(const double *SPHERE_MUSCLE_RESTRICT p, double *SPHER
 }
 
 int sphere_muscle_mass_matrix(const double *SPHERE_MUSCLE_RESTRICT q, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT M) {
-    const double t0 = sphere_muscle_sin(q[0]);
+    const double t0 = sin(q[0]);
     M[0] = c[0];
     M[1] = 0.0;
     M[2] = 0.0;
@@ -505,7 +499,7 @@ int sphere_muscle_residual_jacobian_xdot(double t, const double *SPHERE_MUSCLE_R
     (void)u;
     (void)xdot;
     (void)t;
-    const double t0 = sphere_muscle_sin(x[0]);
+    const double t0 = sin(x[0]);
     const double t1 = c[0] * (t0 * t0);
     dr_dxdot[0] = 1.0;
     dr_dxdot[1] = 1.0;

@@ -103,7 +103,7 @@ impl SphereMuscle {
     #[inline]
     pub fn mass_matrix(q: &[f64; 2], c: &[f64; 23]) -> Result<[f64; 4], ::sinew::Error> {
         let mut m: [f64; 4] = [0.0; 4];
-        let t0 = Self::sincos([q[0]])[0].0;
+        let t0 = q[0].sin();
         m[0] = c[0];
         m[1] = 0.0;
         m[2] = 0.0;
@@ -517,7 +517,7 @@ impl SphereMuscle {
         c: &[f64; 23],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut dr_dxdot: [f64; 4] = [0.0; 4];
-        let t0 = Self::sincos([x[0]])[0].0;
+        let t0 = x[0].sin();
         let t1 = c[0] * (t0 * t0);
         dr_dxdot[0] = 1.0;
         dr_dxdot[1] = 1.0;

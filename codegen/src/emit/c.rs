@@ -469,17 +469,6 @@ fn sincos_kernel(w: &mut SourceWriter, p: &Program) {
         w.blank();
         sincos2_kernel(w, p, constants);
     }
-    for (f, pick) in [(Func::Sin, "s"), (Func::Cos, "c")] {
-        if p.calls(f) {
-            let fname = c_func(f);
-            w.blank();
-            w.open(format!("static inline double {name}_{fname}(double x)"));
-            w.line("double s, c;");
-            w.line(format!("{name}_sincos(x, &s, &c);"));
-            w.line(format!("return {pick};"));
-            w.close("");
-        }
-    }
 }
 
 /// The kernel's constants as locals of a C function.
@@ -883,9 +872,6 @@ fn expr(p: &Program, at: At, e: &Expr, _depth: u8) -> String {
             .join(" * "),
         Expr::Div(a, b) => format!("{} / {}", wrap(p, at, a, 2), wrap(p, at, b, 3)),
         Expr::Sqrt(a) => format!("sqrt({})", expr(p, at, a, 0)),
-        Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
-            format!("{}_{}({})", p.model_name, c_func(*f), expr(p, at, a, 0))
-        }
         Expr::Call(f @ (Func::Tanh | Func::Sinh | Func::Cosh), a) => {
             format!("{}_{}({})", p.model_name, c_func(*f), expr(p, at, a, 0))
         }

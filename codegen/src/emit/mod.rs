@@ -129,19 +129,17 @@ pub(crate) fn walk(p: &Program, f: &Function, backend: &mut impl StatementBacken
     }
 }
 
-/// Whether any function prints a two-lane sin/cos call.
-/// Whether the C calls the one-lane kernel: a lone sin/cos pair, or a
-/// single `sin` or `cos`.
+/// Whether the C calls the one-lane kernel: a sin/cos pair not printed
+/// two at a time.
 pub(crate) fn uses_single_sin_cos(p: &Program) -> bool {
-    p.calls(crate::expr::Func::Sin)
-        || p.calls(crate::expr::Func::Cos)
-        || p.functions.iter().any(|f| {
-            printed(p, &f.stmts)
-                .iter()
-                .any(|s| matches!(s, Printed::One(Stmt::SinCos { .. })))
-        })
+    p.functions.iter().any(|f| {
+        printed(p, &f.stmts)
+            .iter()
+            .any(|s| matches!(s, Printed::One(Stmt::SinCos { .. })))
+    })
 }
 
+/// Whether any function prints a two-lane sin/cos call.
 pub(crate) fn uses_sin_cos_pairs(p: &Program) -> bool {
     p.functions.iter().any(|f| {
         printed(p, &f.stmts)

@@ -748,14 +748,6 @@ fn expr(p: &Program, at: At, e: &Expr) -> TokenStream {
             let a = receiver(p, at, a);
             quote!(#a.sqrt())
         }
-        Expr::Call(f @ (Func::Sin | Func::Cos), a) if p.trig == Trig::Kernel => {
-            let a = expr(p, at, a);
-            if *f == Func::Sin {
-                quote!(Self::sincos([#a])[0].0)
-            } else {
-                quote!(Self::sincos([#a])[0].1)
-            }
-        }
         Expr::Call(f @ (Func::Tanh | Func::Sinh | Func::Cosh), a) => {
             // From expm1 and exp (trig/hyperbolic.rs), as the tape and the C.
             let a = expr(p, at, a);

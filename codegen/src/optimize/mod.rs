@@ -380,14 +380,13 @@ impl Program {
         self.functions.iter().any(|f| f.kind == Kind::Jacobian)
     }
 
-    /// Whether any function computes sin or cos (so the emitters need the
-    /// trigonometric kernel).
+    /// Whether any function computes the sin and cos of one angle together
+    /// (so the emitters need the trigonometric kernel: a lone sin or cos is
+    /// libm's).
     pub fn uses_sin_cos(&self) -> bool {
-        let pairs = self
-            .functions
+        self.functions
             .iter()
-            .any(|f| f.stmts.iter().any(|s| matches!(s, Stmt::SinCos { .. })));
-        pairs || self.calls(Func::Sin) || self.calls(Func::Cos)
+            .any(|f| f.stmts.iter().any(|s| matches!(s, Stmt::SinCos { .. })))
     }
 
     /// Whether an expression of any function calls `func` (sin and cos

@@ -34,9 +34,6 @@ enum Op {
     Div(Src, Src),
     Sqrt(Src),
     Call(Func, Src),
-    /// sin or cos through the generated code's kernel ([`crate::trig`]).
-    KernelSin(Src),
-    KernelCos(Src),
     Atan2(Src, Src),
     Powf(Src, Src),
     Select(Src, Src, Src),
@@ -145,11 +142,8 @@ impl Builder {
             }
             Expr::Call(f, a) => {
                 let x = self.expr(a, vars);
-                self.set(match (f, self.kernel) {
-                    (Func::Sin, true) => Op::KernelSin(x),
-                    (Func::Cos, true) => Op::KernelCos(x),
-                    _ => Op::Call(*f, x),
-                })
+                // A lone sin or cos is libm's, as in the generated code.
+                self.set(Op::Call(*f, x))
             }
             Expr::Atan2(a, b) => {
                 let (x, y) = (self.expr(a, vars), self.expr(b, vars));
@@ -351,8 +345,6 @@ impl Tape {
                         Op::Div(a, b) => get(r, a) / get(r, b),
                         Op::Sqrt(a) => get(r, a).sqrt(),
                         Op::Call(func, a) => func.apply(get(r, a)),
-                        Op::KernelSin(a) => sin_cos(get(r, a)).0,
-                        Op::KernelCos(a) => sin_cos(get(r, a)).1,
                         Op::Atan2(a, b) => get(r, a).atan2(get(r, b)),
                         Op::Powf(a, b) => get(r, a).powf(get(r, b)),
                         Op::Select(cnd, a, b) => {

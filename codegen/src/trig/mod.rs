@@ -2,11 +2,12 @@
 //!
 //! sin and cos dominate the cost of a typical right-hand side (two libm
 //! calls per angle, each longer than the arithmetic around it), so the
-//! generated Rust and C compute them with one inlined kernel,
+//! generated Rust and C compute the pair of an angle with one inlined kernel,
 //! [`sin_cos`], written once in `sincos.rs`: the tape runs that file,
 //! the Rust backend copies its tokens, and the C backend translates it
-//! (with the constants read from the same file). [`Trig::Libm`] keeps the
-//! platform's libm instead.
+//! (with the constants read from the same file). A lone sin or cos stays
+//! libm's: the kernel computes both, and costs more than libm's one.
+//! [`Trig::Libm`] keeps the platform's libm for the pairs too.
 
 include!("sincos.rs");
 
