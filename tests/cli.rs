@@ -736,6 +736,52 @@ fn simulate_locates_contact_switches_and_keeps_the_tolerance_across_them() {
     assert!(worst <= 1e-7, "state error {worst:e} at rtol 1e-10");
 }
 
+#[test]
+fn the_state_at_a_switch_comes_from_steps_on_one_side_of_it_and_counts_once() {
+    // Regression: the state at a located switch came from the dense output
+    // of the step that crossed it, whose stages saw both formulas; the
+    // energy jumped by up to 8e-9 there (t = 12 s at rtol 1e-10: max drift
+    // 8.1e-9, now 1.0e-10). Integrated again up to the switch, the state
+    // could lie a hair before it, and the switch was counted twice
+    // (27 located for 21 contact changes over 10 s).
+    let dir = temp_dir("switch-once");
+    let model = support::model_path("sphere_muscle_wrapped");
+    let (code, out, err) = sinew(
+        &[
+            "simulate",
+            model.to_str().unwrap(),
+            "--t-end",
+            "12",
+            "--rtol",
+            "1e-10",
+            "--atol",
+            "1e-10",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let touching = header.iter().position(|h| *h == "touching").unwrap();
+    let rows = trajectory(&dir);
+    let _ = std::fs::remove_dir_all(dir);
+    let changes = rows
+        .windows(2)
+        .filter(|w| w[0][touching] != w[1][touching])
+        .count();
+    assert!(changes >= 20, "{changes} contact changes");
+    assert_eq!(switches_located(&out), changes, "{out}");
+    let drift: f64 = out
+        .split("max relative energy drift ")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap();
+    assert!(drift <= 5e-10, "{out}");
+}
+
 #[cfg(feature = "bdf")]
 #[test]
 fn bdf_integrates_the_stiff_muscle_model_with_fewer_rhs_evaluations() {

@@ -388,7 +388,7 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
             let mut stats = integrate::Stats::default();
             let (mut t, mut x) = (0.0, x0.clone());
             loop {
-                let mut event: Option<(f64, Vec<f64>, f64)> = None;
+                let mut event: Option<Crossing> = None;
                 switches.reset(t, &x);
                 let sample = |step: &integrate::DenseStep, x1: &[f64]| {
                     if super::record::interrupted() {
@@ -399,8 +399,15 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                         Some(te) => {
                             let mut xe = vec![0.0; x1.len()];
                             step.eval(te, &mut xe);
-                            traj.sample_until(step, te, &mut rec);
-                            event = Some((te, xe, step.h));
+                            let mut xs = vec![0.0; x1.len()];
+                            step.eval(step.t0, &mut xs);
+                            event = Some(Crossing {
+                                t: te,
+                                x: xe,
+                                step_t0: step.t0,
+                                step_x0: xs,
+                                h: step.h,
+                            });
                             integrate::Flow::Stop
                         }
                         None => traj.sample(step, &mut rec),
@@ -420,6 +427,46 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 stats.accepted += s.accepted;
                 stats.rejected += s.rejected;
                 stats.rhs_evaluations += s.rhs_evaluations;
+                // The step that crossed evaluated the rhs on both sides of
+                // the switch, which its error estimate does not see (a
+                // jump of 3e-9 in the wrapped seed's energy at rtol 1e-10):
+                // the state at the switch comes from integrating again from
+                // the step's start up to it, every stage on one side.
+                let event = match event {
+                    Some(Crossing {
+                        t: te,
+                        x: xe,
+                        step_t0: ts,
+                        step_x0: xs,
+                        h,
+                    }) if te - ts > 1e-14 * te.abs().max(1.0) => {
+                        let mut to_event = opts.clone();
+                        to_event.first_step = Some(te - ts);
+                        to_event.max_steps =
+                            a.max_steps.saturating_sub(stats.accepted + stats.rejected).max(1);
+                        // The last step ends at t_e.
+                        let mut x_at_event = xe;
+                        let sample = |step: &integrate::DenseStep, x1: &[f64]| {
+                            x_at_event.copy_from_slice(x1);
+                            traj.sample_until(step, te, &mut rec)
+                        };
+                        let run = if a.method == "dop853" {
+                            integrate::dop853(&mut rhs, ts, &xs, te, &to_event, sample)
+                        } else {
+                            integrate::dopri5(&mut rhs, ts, &xs, te, &to_event, sample)
+                        };
+                        let s = match run {
+                            Ok(s) => s,
+                            Err(e) => break 'adaptive Err(e),
+                        };
+                        stats.accepted += s.accepted;
+                        stats.rejected += s.rejected;
+                        stats.rhs_evaluations += s.rhs_evaluations;
+                        Some((te, x_at_event, h))
+                    }
+                    Some(c) => Some((c.t, c.x, c.h)),
+                    None => None,
+                };
                 match event {
                     Some((te, xe, h)) if te < a.t_end => {
                         events += 1;
@@ -655,6 +702,16 @@ impl Progress {
     }
 }
 
+/// Where a step crossed a switch: the time and the dense state there, and
+/// the step (start, state at the start, size).
+struct Crossing {
+    t: f64,
+    x: Vec<f64>,
+    step_t0: f64,
+    step_x0: Vec<f64>,
+    h: f64,
+}
+
 /// The model's switching functions ([`Model::switching_functions`]) along
 /// a run: a step across which one changes sign ends at the first such
 /// time, and the run restarts there, so no step straddles a change of
@@ -667,6 +724,8 @@ struct Switches<'a> {
     buf: Vec<f64>,
     inputs: &'a Inputs,
     u: Vec<f64>,
+    /// The function that changed sign at the last event, and its sign after.
+    crossed: Option<(usize, bool)>,
 }
 
 impl<'a> Switches<'a> {
@@ -680,6 +739,7 @@ impl<'a> Switches<'a> {
             buf: vec![0.0; 2 * model.nq() + model.nz()],
             inputs,
             u: model.default_inputs(),
+            crossed: None,
         }
     }
 
@@ -705,8 +765,15 @@ impl<'a> Switches<'a> {
         Self::eval_at(&self.eval, &self.params, self.n, x, &self.u)
     }
 
+    /// The signs at a (re)start. The function that crossed at the event
+    /// counts as crossed, even where the state integrated again up to the
+    /// event (see the caller) lies a hair before its zero: it would cross
+    /// again within 1e-11 s, one switch counted twice.
     fn reset(&mut self, t: f64, x: &[f64]) {
         self.signs = self.values(t, x).iter().map(|v| *v > 0.0).collect();
+        if let Some((k, after)) = self.crossed.take() {
+            self.signs[k] = after;
+        }
     }
 
     /// The first time in `step` where a switching function changes sign.
@@ -719,7 +786,7 @@ impl<'a> Switches<'a> {
             .iter()
             .map(|v| *v > 0.0)
             .collect();
-        let mut first: Option<f64> = None;
+        let mut first: Option<(f64, usize)> = None;
         let tol = 1e-14 * step.t1().abs().max(1.0);
         for (k, (&was, &is)) in self.signs.iter().zip(&now).enumerate() {
             if was == is {
@@ -733,14 +800,22 @@ impl<'a> Switches<'a> {
                 // The sign test of the generated code: `v > 0` or not.
                 if v > 0.0 { 1.0 } else { -1.0 }
             });
-            if let Some(te) = te {
-                first = Some(first.map_or(te, |f: f64| f.min(te)));
+            if let Some(te) = te
+                && first.is_none_or(|(f, _)| te < f)
+            {
+                first = Some((te, k));
             }
         }
-        if first.is_none() {
-            self.signs = now;
+        match first {
+            None => {
+                self.signs = now;
+                None
+            }
+            Some((te, k)) => {
+                self.crossed = Some((k, now[k]));
+                Some(te)
+            }
         }
-        first
     }
 }
 
