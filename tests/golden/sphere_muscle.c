@@ -337,7 +337,7 @@ int sphere_muscle_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, con
     const double t41 = c[1] * t0 * t40;
     const double t42 = 1.0 / (t11 * t12);
     const double t43 = 1.0 / (t16 * t17);
-    const double t44 = c[1] * (c[10] * t25 * t35 + c[10] * t30 * (t24 * (c[1] - t1 * t10 - t0 * t33) - 0.5 * t23 * t34 * t42 + t22 * (c[1] - t1 * t15 - t0 * t31) - 0.5 * t21 * t32 * t43) + c[9] * (t1 * t1) * t20 + c[20] * t18 * t20);
+    const double t44 = c[1] * (c[10] * t25 * t35 + c[10] * t30 * (t24 * (c[1] - t0 * t33 - t1 * t10) - 0.5 * t23 * t34 * t42 + t22 * (c[1] - t0 * t31 - t1 * t15) - 0.5 * t21 * t32 * t43) + c[9] * (t1 * t1) * t20 + c[20] * t18 * t20);
     const double t45 = c[1] * (c[10] * t28 * t35 + c[10] * t30 * (t1 * t24 * t38 - 0.5 * t27 * t34 * t42 + t1 * t22 * t37 - 0.5 * t26 * t32 * t43));
     const double t46 = c[1] * t1 * t40 + c[1] * t0 * (c[10] * t25 * t39 + c[10] * t30 * (-(0.5 * t23 * t38 * t42) - 0.5 * t21 * t37 * t43) + c[21] * t0 * x[2] * x[3]);
     const double t47 = c[1] * t0 * (c[10] * t28 * t39 + c[10] * t30 * (t24 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t27 * t38 * t42 + t22 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t26 * t37 * t43));
@@ -471,7 +471,7 @@ int sphere_muscle_residual_jacobian_x(double t, const double *SPHERE_MUSCLE_REST
     const double t36 = t20 * t34 + t22 * t35;
     const double t37 = 1.0 / (t11 * t12);
     const double t38 = 1.0 / (t16 * t17);
-    const double t39 = c[1] * (c[10] * t23 * t33 + c[10] * t28 * (t22 * (c[1] - t1 * t10 - t0 * t31) - 0.5 * t21 * t32 * t37 + t20 * (c[1] - t1 * t15 - t0 * t29) - 0.5 * t19 * t30 * t38) + c[9] * (t1 * t1) * t18 + c[20] * (t0 * t0) * t18);
+    const double t39 = c[1] * (c[10] * t23 * t33 + c[10] * t28 * (t22 * (c[1] - t0 * t31 - t1 * t10) - 0.5 * t21 * t32 * t37 + t20 * (c[1] - t0 * t29 - t1 * t15) - 0.5 * t19 * t30 * t38) + c[9] * (t1 * t1) * t18 + c[20] * (t0 * t0) * t18);
     const double t40 = c[1] * (c[10] * t26 * t33 + c[10] * t28 * (t1 * t22 * t35 - 0.5 * t25 * t32 * t37 + t1 * t20 * t34 - 0.5 * t24 * t30 * t38));
     const double t41 = c[1] * t1 * (c[11] * t1 * x[2] * x[3] + c[10] * t28 * t36) + c[1] * t0 * (c[10] * t23 * t36 + c[10] * t28 * (-(0.5 * t21 * t35 * t37) - 0.5 * t19 * t34 * t38) + c[21] * t0 * x[2] * x[3]);
     const double t42 = c[1] * t0 * (c[10] * t26 * t36 + c[10] * t28 * (t22 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t25 * t35 * t37 + t20 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t24 * t34 * t38));

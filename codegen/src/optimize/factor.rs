@@ -199,7 +199,7 @@ fn factor_one(a: &mut Arena, terms: &[ExprId]) -> ExprId {
 
 /// A coefficient whose product with an ordinary value may leave the f64
 /// range: beyond 2^±500.
-fn extreme(c: Num) -> bool {
+pub(super) fn extreme(c: Num) -> bool {
     let v = c.to_f64().abs();
     v != 0.0 && !(1e-150..=1e150).contains(&v)
 }

@@ -195,6 +195,7 @@ pub(super) fn build(
     all.push(energy);
     all.extend(model.outputs.iter().map(|o| o.expr));
     all.extend(&model.state_rates);
+    let all = super::collect::collect_sums(&mut arena, &all);
     let all = super::factor::factor_sums(&mut arena, &all);
     let (mass_matrix, rest) = all.split_at(n * n);
     let (forcing, rest) = rest.split_at(n);

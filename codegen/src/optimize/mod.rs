@@ -13,6 +13,7 @@
 //! language; emitters know nothing of expressions or mechanics.
 
 mod articulated;
+mod collect;
 mod count;
 mod factor;
 mod jacobian;

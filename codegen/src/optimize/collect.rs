@@ -1,0 +1,138 @@
+//! Linear combinations collected over their state-dependent parts:
+//! Σᵢ pᵢ·(aᵢ + bᵢ·cos q + cᵢ·sin q) → A + B·cos q + C·sin q, with A, B and
+//! C parameter-only (hoisted into `prepare` as one constant each).
+//!
+//! The pattern comes from the mechanics: a dot product of a vector whose
+//! components are fixed in one frame (an attachment point, a lever arm)
+//! with a vector expressed in another multiplies each fixed component by a
+//! sum over the rotation's entries. The arena keeps such a product whole,
+//! as it must (distributing every coefficient would lose the sharing of
+//! the sum), so this pass expands a sum's terms into their inner sums
+//! where that does not lengthen the sum, and collects the terms with the
+//! same state-dependent factors under one parameter-only coefficient.
+
+use std::collections::HashMap;
+
+use crate::expr::{Arena, ExprId, Node};
+
+/// Rewrites every sum reachable from `roots`; returns the new roots.
+pub(super) fn collect_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
+    let mut done: HashMap<ExprId, ExprId> = HashMap::new();
+    for n in a.reachable(roots) {
+        let get = |x: &ExprId| done[x];
+        let new = match a.node(n).clone() {
+            Node::Add(xs) => {
+                let v: Vec<ExprId> = xs.iter().map(get).collect();
+                collect_one(a, &v)
+            }
+            Node::Mul(xs) => {
+                let v: Vec<ExprId> = xs.iter().map(get).collect();
+                a.mul(&v)
+            }
+            Node::Pow(b, x) => a.pow(get(&b), get(&x)),
+            Node::Func(f, x) => a.func(f, get(&x)),
+            Node::Atan2(y, x) => a.atan2(get(&y), get(&x)),
+            Node::Select(c, x, y) => a.select(get(&c), get(&x), get(&y)),
+            Node::Group(x) => a.group(get(&x)),
+            _ => n,
+        };
+        done.insert(n, new);
+    }
+    roots.iter().map(|r| done[r]).collect()
+}
+
+/// A term as its parameter-only factors (numbers included) and the rest.
+fn split(a: &Arena, t: ExprId) -> (Vec<ExprId>, Vec<ExprId>) {
+    let factors: Vec<ExprId> = match a.node(t) {
+        Node::Mul(fs) => fs.to_vec(),
+        _ => vec![t],
+    };
+    factors.into_iter().partition(|&f| a.is_parameter_only(f))
+}
+
+/// The terms of a sum as (coefficient factors, state-dependent factors),
+/// each term `P·(Σ uⱼ)` whose one state-dependent factor is a sum (not a
+/// group: those are kept whole on purpose) expanded into its `P·uⱼ` when
+/// `expand`.
+fn terms(a: &Arena, ts: &[ExprId], expand: bool) -> Vec<(Vec<ExprId>, Vec<ExprId>)> {
+    let mut out = Vec::new();
+    for &t in ts {
+        let (p, s) = split(a, t);
+        match (expand, s.as_slice()) {
+            (true, [inner]) if matches!(a.node(*inner), Node::Add(_)) => {
+                let Node::Add(us) = a.node(*inner) else {
+                    unreachable!()
+                };
+                for &u in us.iter() {
+                    let (mut pu, su) = split(a, u);
+                    pu.extend(&p);
+                    out.push((pu, su));
+                }
+            }
+            _ => out.push((p, s)),
+        }
+    }
+    out
+}
+
+/// The terms grouped by their state-dependent factors, in order of first
+/// appearance: (state part, its coefficients).
+fn grouped(a: &mut Arena, parts: Vec<(Vec<ExprId>, Vec<ExprId>)>) -> Vec<(ExprId, Vec<ExprId>)> {
+    let mut index: HashMap<ExprId, usize> = HashMap::new();
+    let mut out: Vec<(ExprId, Vec<ExprId>)> = Vec::new();
+    for (p, s) in parts {
+        let key = a.mul(&s);
+        let coeff = a.mul(&p);
+        match index.get(&key) {
+            Some(&k) => out[k].1.push(coeff),
+            None => {
+                index.insert(key, out.len());
+                out.push((key, vec![coeff]));
+            }
+        }
+    }
+    out
+}
+
+fn collect_one(a: &mut Arena, terms_in: &[ExprId]) -> ExprId {
+    let sum = a.add(terms_in);
+    let Node::Add(ts) = a.node(sum).clone() else {
+        return sum;
+    };
+    // Coefficients near the ends of the f64 range are left alone, as in
+    // the factoring: summed first, they can overflow where the model's
+    // products did not.
+    if ts.iter().any(|&t| {
+        split(a, t)
+            .0
+            .iter()
+            .any(|&f| a.as_num(f).is_some_and(super::factor::extreme))
+    }) {
+        return sum;
+    }
+    // Nothing to gain without a parameter-only coefficient somewhere.
+    let expandable = ts.iter().any(|&t| {
+        let (p, s) = split(a, t);
+        !p.is_empty() && matches!(s.as_slice(), [x] if matches!(a.node(*x), Node::Add(_)))
+    });
+    let plain = grouped(a, terms(a, &ts, false));
+    let mut best = plain;
+    if expandable {
+        let expanded = grouped(a, terms(a, &ts, true));
+        // Never a longer sum: each group costs what a term did.
+        if expanded.len() <= ts.len() {
+            best = expanded;
+        }
+    }
+    if best.len() == ts.len() && best.iter().all(|(_, c)| c.len() == 1) {
+        return sum;
+    }
+    let out: Vec<ExprId> = best
+        .into_iter()
+        .map(|(key, coeffs)| {
+            let c = a.add(&coeffs);
+            a.mul2(c, key)
+        })
+        .collect();
+    a.add(&out)
+}
