@@ -136,3 +136,89 @@ fn collect_one(a: &mut Arena, terms_in: &[ExprId]) -> ExprId {
         .collect();
     a.add(&out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::expr::Func;
+
+    /// The terms of a sum (a lone term is its own).
+    fn terms_of(a: &Arena, e: ExprId) -> usize {
+        match a.node(e) {
+            Node::Add(ts) => ts.len(),
+            _ => 1,
+        }
+    }
+
+    #[test]
+    fn fixed_components_dotted_with_a_rotated_vector_collect_over_sin_and_cos() {
+        // Σᵢ kᵢ·(aᵢ + bᵢ cos q + cᵢ sin q), numbers and parameters alike,
+        // becomes A + B cos q + C sin q.
+        let mut a = Arena::new();
+        let q = a.new_coord("q");
+        let p = a.new_param("p");
+        let (c, s) = (a.func(Func::Cos, q), a.func(Func::Sin, q));
+        let mut outer = Vec::new();
+        for (k, (x, y, z)) in [
+            (0.015, -0.02, -0.25),
+            (-0.02, 0.015, 0.04),
+            (0.3, 0.1, -0.7),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let (x, y, z) = (a.float(x), a.float(y), a.float(z));
+            let (yc, zs) = (a.mul2(y, c), a.mul2(z, s));
+            let inner = a.add(&[x, yc, zs]);
+            let coeff = if k == 1 { p } else { a.float(0.1 + k as f64) };
+            outer.push(a.mul2(coeff, inner));
+        }
+        let e = a.add(&outer);
+        assert_eq!(terms_of(&a, e), 3);
+        let out = collect_sums(&mut a, &[e])[0];
+        // A + B cos q + C sin q, A's terms parameter-only (one constant
+        // when lowered).
+        let Node::Add(ts) = a.node(out).clone() else {
+            unreachable!()
+        };
+        let parts: Vec<Vec<ExprId>> = ts.iter().map(|t| split(&a, *t).1).collect();
+        assert_eq!(parts.iter().filter(|p| **p == [c]).count(), 1);
+        assert_eq!(parts.iter().filter(|p| **p == [s]).count(), 1, "{parts:?}");
+        assert_eq!(parts.iter().filter(|p| !p.is_empty()).count(), 2);
+        for qv in [0.0, 0.7, -2.1] {
+            let inputs = crate::expr::Inputs {
+                params: &[1.7],
+                q: &[qv],
+                ..Default::default()
+            };
+            let v = crate::expr::Evaluator::new(&a, &[e, out]).eval(&inputs);
+            assert!((v[0] - v[1]).abs() <= 1e-15 * v[0].abs().max(1.0), "{v:?}");
+        }
+    }
+
+    #[test]
+    fn a_sum_that_would_grow_or_a_group_is_left_whole() {
+        let mut a = Arena::new();
+        let q = a.new_coord("q");
+        let r = a.new_coord("r");
+        let p = a.new_param("p");
+        let (c, s) = (a.func(Func::Cos, q), a.func(Func::Sin, r));
+        // p·(cos q + sin r) + q: expanded it would be three terms.
+        let inner = a.add2(c, s);
+        let t = a.mul2(p, inner);
+        let e = a.add2(t, q);
+        assert_eq!(collect_sums(&mut a, &[e])[0], e);
+        // A group is kept whole on purpose.
+        let g = a.group(inner);
+        let t1 = a.mul2(p, g);
+        let three = a.int(3);
+        let t2 = a.mul2(three, c);
+        let e = a.add2(t1, t2);
+        assert_eq!(collect_sums(&mut a, &[e])[0], e);
+        // But p·cos q + 3·cos q share their state part.
+        let t1 = a.mul2(p, c);
+        let e = a.add2(t1, t2);
+        let out = collect_sums(&mut a, &[e])[0];
+        assert_eq!(terms_of(&a, out), 1);
+    }
+}
