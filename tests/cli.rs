@@ -1356,3 +1356,49 @@ fn an_interrupted_simulation_leaves_nothing_behind() {
     assert!(left.is_empty(), "{left:?}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn a_repeated_assignment_option_adds_to_the_list() {
+    // `--input a=1 --input b=2` is `--input a=1,b=2` (clap refused the
+    // second one before), for every name=value option.
+    let model = support::model_path("elbow_muscles");
+    let run = |args: &[&str], tag: &str| {
+        let dir = temp_dir(tag);
+        let mut all = vec!["simulate", model.to_str().unwrap(), "--t-end", "0.2"];
+        all.extend(args);
+        all.extend(["--out", dir.to_str().unwrap()]);
+        let (code, _, err) = sinew(&all, "");
+        assert_eq!(code, 0, "{all:?}: {err}");
+        let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+        let _ = std::fs::remove_dir_all(dir);
+        csv
+    };
+    let repeated = run(
+        &[
+            "--input",
+            "e_flexor=1",
+            "--input",
+            "e_extensor=0.2",
+            "--set",
+            "m_fore=1.4",
+            "--set",
+            "c_joint=0.1",
+        ],
+        "repeat-a",
+    );
+    let listed = run(
+        &[
+            "--input",
+            "e_flexor=1,e_extensor=0.2",
+            "--set",
+            "m_fore=1.4,c_joint=0.1",
+        ],
+        "repeat-b",
+    );
+    let only_flexor = run(
+        &["--input", "e_flexor=1", "--set", "m_fore=1.4,c_joint=0.1"],
+        "repeat-c",
+    );
+    assert_eq!(repeated, listed);
+    assert_ne!(repeated, only_flexor, "the second --input was dropped");
+}

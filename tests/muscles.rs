@@ -276,6 +276,12 @@ fn muscle_misuse_is_a_clear_error() {
             "9:61",
             "the name `e_m` is already taken",
         ),
+        (
+            // The activation starts at 0, where the elastic rate divides by it.
+            "    let m = MusculotendonDeGroote2016::with_defaults(\"m\", path, act).musculotendon_dynamics(TENDON_FORCE_EXPLICIT).tendon_slack_length(0.3).peak_isometric_force(100.0).optimal_fiber_length(0.1);\n    actuator(m);",
+            "9:13",
+            "at activation 0, where the elastic tendon's rate divides by the activation: give its activation `.initial_activation(…)` above 0",
+        ),
     ] {
         let src = format!("{head}{body}\n}}\n");
         let h = match sinew_codegen::parse_model(&src, "m.rs") {

@@ -20,19 +20,19 @@ pub struct Args {
     /// Coordinates of the state, e.g. theta=0.8,phi=0.1 (others keep their
     /// initial values).
     #[arg(long)]
-    pub at: Option<String>,
+    pub at: Vec<String>,
     /// Speeds of the state, e.g. theta=0.5 (others keep their initial speeds).
     #[arg(long)]
-    pub speeds: Option<String>,
+    pub speeds: Vec<String>,
     /// First-order states, e.g. a_flexor=0.2 (others keep their initial values).
     #[arg(long)]
-    pub states: Option<String>,
+    pub states: Vec<String>,
     /// Inputs, e.g. tau=0.5 (others keep their defaults).
     #[arg(long)]
-    pub input: Option<String>,
+    pub input: Vec<String>,
     /// Parameter values, e.g. R=1.2,k=30.
     #[arg(long)]
-    pub set: Option<String>,
+    pub set: Vec<String>,
     /// Linearize at the static equilibrium nearest the state (q̇ = 0, q̈ = 0,
     /// ż = 0; Newton on the coordinates and the states with the exact
     /// Jacobian).
@@ -249,7 +249,7 @@ fn linearize(model: &Model, a: &Args) -> Result<(), String> {
     for (i, v) in assignments(&a.speeds, &qnames, "speeds")? {
         x[n + i] = v;
     }
-    if a.states.is_some() && znames.is_empty() {
+    if !a.states.is_empty() && znames.is_empty() {
         return Err(format!(
             "--states: {} has no first-order states",
             model.name
@@ -258,7 +258,7 @@ fn linearize(model: &Model, a: &Args) -> Result<(), String> {
     for (i, v) in assignments(&a.states, &znames, "states")? {
         x[2 * n + i] = v;
     }
-    if a.input.is_some() && unames.is_empty() {
+    if !a.input.is_empty() && unames.is_empty() {
         return Err(format!("--input: {} has no inputs", model.name));
     }
     let mut u = model.default_inputs();

@@ -15,13 +15,13 @@ use sinew_integrate::{self as integrate, IntegrateError, Options};
 pub struct Args {
     /// Parameter values, e.g. R=1.2,k=30 (others keep their defaults).
     #[arg(long)]
-    pub set: Option<String>,
+    pub set: Vec<String>,
     /// Initial coordinates, e.g. theta=0.8,phi=0.1.
     #[arg(long)]
-    pub init: Option<String>,
+    pub init: Vec<String>,
     /// Initial speeds, e.g. theta=0.5.
     #[arg(long)]
-    pub speeds: Option<String>,
+    pub speeds: Vec<String>,
     /// End time in seconds.
     #[arg(long, default_value_t = 10.0)]
     pub t_end: f64,
@@ -56,7 +56,7 @@ pub struct Args {
     pub backend: String,
     /// Constant inputs, e.g. e_flexor=1,tau=0.5 (others keep their defaults).
     #[arg(long)]
-    pub input: Option<String>,
+    pub input: Vec<String>,
     /// Inputs over time from a CSV file: a column `t` and a column per
     /// input name, linearly interpolated (held constant outside its range).
     #[arg(long)]
@@ -77,7 +77,7 @@ impl Inputs {
     pub(super) fn new(model: &Model, a: &Args) -> Result<Inputs, String> {
         let names: Vec<String> = model.inputs.iter().map(|u| u.name.clone()).collect();
         let mut constant = model.default_inputs();
-        if a.input.is_some() && names.is_empty() {
+        if !a.input.is_empty() && names.is_empty() {
             return Err(format!("--input: {} has no inputs", model.name));
         }
         for (i, v) in assignments(&a.input, &names, "input")? {
@@ -203,15 +203,17 @@ fn read_input_csv(path: &str, names: &[String]) -> Result<Vec<Column>, String> {
 
 /// `name=value,name=value` into (index, value) pairs of `names`.
 pub(super) fn assignments(
-    text: &Option<String>,
+    texts: &[String],
     names: &[String],
     what: &str,
 ) -> Result<Vec<(usize, f64)>, String> {
-    let Some(text) = text else {
-        return Ok(Vec::new());
-    };
     let mut out = Vec::new();
-    for part in text.split(',').filter(|s| !s.trim().is_empty()) {
+    // The option may be repeated (`--input a=1 --input b=2`) or take a list.
+    for part in texts
+        .iter()
+        .flat_map(|t| t.split(','))
+        .filter(|s| !s.trim().is_empty())
+    {
         let (name, value) = part
             .split_once('=')
             .ok_or_else(|| format!("--{what}: expected name=value, found `{part}`"))?;

@@ -27,13 +27,13 @@ pub struct Args {
     pub steps: usize,
     /// Parameter values, e.g. R=1.2,k=30.
     #[arg(long)]
-    pub set: Option<String>,
+    pub set: Vec<String>,
     /// The other coordinates (default: their initial values).
     #[arg(long)]
-    pub init: Option<String>,
+    pub init: Vec<String>,
     /// Speeds, for outputs that use them (default: the initial speeds).
     #[arg(long)]
-    pub speeds: Option<String>,
+    pub speeds: Vec<String>,
     /// Output directory (default ./sinew-out/MODEL/).
     #[arg(long)]
     pub out: Option<String>,

@@ -459,7 +459,7 @@ impl Interp<'_> {
         );
         if let (Some(((z, i), _)), Some(rate)) = (&own, eqs.state_rate) {
             self.sys.states[*i].rate = Some(rate);
-            let (z0, root) = self.equilibrium(&m, *z, *i, rate, &eqs)?;
+            let (z0, root) = self.equilibrium(&m, *z, *i, rate, &eqs, a)?;
             self.sys.states[*i].state.initial_value = z0;
             self.sys.states[*i].state.defined_by = Some(root);
         }
@@ -488,6 +488,7 @@ impl Interp<'_> {
         i: usize,
         rate: ExprId,
         eqs: &bio::MusculotendonEquations,
+        activation: ExprId,
     ) -> R<(f64, InitialRoot)> {
         let params: Vec<f64> = self.sys.parameters.iter().map(|p| p.default).collect();
         let q: Vec<f64> = self
@@ -504,14 +505,15 @@ impl Interp<'_> {
             .iter()
             .map(|s| s.state.initial_value)
             .collect();
-        let ev = crate::expr::Evaluator::new(&self.mech.arena, &[rate, eqs.fiber_length]);
+        let ev =
+            crate::expr::Evaluator::new(&self.mech.arena, &[rate, eqs.fiber_length, activation]);
         let l_m_opt =
             crate::expr::Evaluator::new(&self.mech.arena, &[m.parameters.optimal_fiber_length])
                 .eval(&Inputs {
                     params: &params,
                     ..Default::default()
                 })[0];
-        let mut at = |zi: f64| -> [f64; 2] {
+        let mut at = |zi: f64| -> [f64; 3] {
             z[i] = zi;
             let v = ev.eval(&Inputs {
                 params: &params,
@@ -521,7 +523,7 @@ impl Interp<'_> {
                 z: &z,
                 u: &u,
             });
-            [v[0], v[1]]
+            [v[0], v[1], v[2]]
         };
         if let Some(l) = m.initial_fiber_length {
             let what = format!("the state of `{}` with the fiber length {l}", m.name);
@@ -570,7 +572,20 @@ impl Interp<'_> {
                 m.name
             ),
         };
-        let z0 = bisect(|x| at(x)[0], lo, hi).ok_or_else(|| {
+        let a0 = at(1.0)[2];
+        let z0 = bisect(|x| at(x)[0], lo, hi);
+        if z0.is_none() && !(a0 > 0.0) {
+            // Both elastic formulations divide by the activation.
+            return Err(self.err(
+                m.span,
+                format!(
+                    "`{}` has no equilibrium {} at the initial state (no zero of its rate in [{lo}, {hi}]) at activation {a0}, where the elastic tendon's rate divides by the activation: give its activation `.initial_activation(…)` above 0 (and a `.default_excitation(…)` to hold it), or `.initial_fiber_length(…)`",
+                    m.name,
+                    if m.formulation == Formulation::FiberLengthExplicit { "fiber length" } else { "tendon force" }
+                ),
+            ));
+        }
+        let z0 = z0.ok_or_else(|| {
             self.err(
                 m.span,
                 format!(
