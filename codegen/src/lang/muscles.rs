@@ -574,7 +574,7 @@ impl Interp<'_> {
         };
         let a0 = at(1.0)[2];
         let z0 = bisect(|x| at(x)[0], lo, hi);
-        if z0.is_none() && !(a0 > 0.0) {
+        if z0.is_none() && (a0.is_nan() || a0 <= 0.0) {
             // Both elastic formulations divide by the activation.
             return Err(self.err(
                 m.span,
