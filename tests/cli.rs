@@ -1221,16 +1221,17 @@ fn simulate_shows_a_progress_bar_only_on_a_terminal() {
     let args = [
         "simulate",
         "examples/models/sphere_muscle.rs",
+        // Over a second of work even with the faster tape (5000 s took 0.96 s).
         "--t-end",
-        "5000",
+        "20000",
         "--dt-out",
-        "1",
+        "4",
         "--out",
         d,
     ];
     let (code, out, err) = sinew(&args, "");
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("5000 s"), "{out}");
+    assert!(out.contains("20000 s"), "{out}");
     assert_eq!(err, "", "no bar when stderr is piped");
 
     if Command::new("script").arg("--version").output().is_err() {

@@ -10,54 +10,53 @@ use super::{
 use crate::expr::Func;
 use crate::trig::{Trig, sin_cos};
 
-/// Where an instruction reads a value.
-#[derive(Clone, Copy, Debug)]
-enum Src {
-    Reg(u32),
-    Coord(u32),
-    Speed(u32),
-    State(u32),
-    U(u32),
-    Rate(u32),
-    Const(u32),
-    Param(u32),
-    Lit(f64),
+/// Where an input value comes from, for the loads before a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Region {
+    Coord,
+    Speed,
+    State,
+    U,
+    Rate,
+    Const,
+    Param,
 }
 
-#[derive(Clone, Copy, Debug)]
-enum Op {
-    Copy(Src),
-    Add(Src, Src),
-    Sub(Src, Src),
-    Neg(Src),
-    Mul(Src, Src),
-    Div(Src, Src),
-    Sqrt(Src),
-    Call(Func, Src),
-    Atan2(Src, Src),
-    Powf(Src, Src),
-    Select(Src, Src, Src),
-}
-
+/// Every operand is a register: the inputs a function reads are loaded into
+/// registers first, its literals sit in registers, so each instruction is a
+/// few indexed loads and no dispatch on where an operand lives.
 #[derive(Clone, Copy, Debug)]
 enum Ins {
-    /// reg[dst] = op
-    Set(u32, Op),
-    /// reg[sin], reg[cos] = sin_cos(src), by the kernel (`true`) or libm
-    SinCos(u32, u32, Src, bool),
-    /// out[slot] = src
-    Store(u32, Src),
+    Add(u32, u32, u32),
+    Sub(u32, u32, u32),
+    Neg(u32, u32),
+    Mul(u32, u32, u32),
+    Div(u32, u32, u32),
+    Sqrt(u32, u32),
+    Call(u32, Func, u32),
+    Atan2(u32, u32, u32),
+    Powf(u32, u32, u32),
+    /// reg[dst] = reg[cond] > 0 ? reg[a] : reg[b]
+    Select(u32, u32, u32, u32),
+    /// reg[sin], reg[cos] = sin_cos(reg[src]), by the kernel (`true`) or libm
+    SinCos(u32, u32, u32, bool),
+    /// out[slot] = reg[src]
+    Store(u32, u32),
     /// return code unless src > tol·|scale| (or > 0 without scale)
-    Pivot(Src, Option<Src>, i32),
+    Pivot(u32, Option<u32>, i32),
     FiniteOutputs(i32),
     /// return CODE_INVALID_PARAMETERS unless src passes the test
-    Condition(Src, Test, Option<Src>),
+    Condition(u32, Test, Option<u32>),
 }
 
 /// One function of a program, ready to run.
 #[derive(Clone, Debug)]
 pub struct CompiledFunction {
     pub kind: Kind,
+    /// Registers 0.. hold these literals.
+    literals: Vec<f64>,
+    /// (register, where, index): the inputs read, loaded before the code.
+    loads: Vec<(u32, Region, u32)>,
     code: Vec<Ins>,
     n_regs: usize,
     n_out: usize,
@@ -76,6 +75,10 @@ pub struct Tape {
 struct Builder {
     code: Vec<Ins>,
     next: u32,
+    literals: Vec<f64>,
+    literal_reg: std::collections::HashMap<u64, u32>,
+    loads: Vec<(u32, Region, u32)>,
+    load_reg: std::collections::HashMap<(Region, u32), u32>,
     /// sin and cos by the kernel rather than libm.
     kernel: bool,
 }
@@ -86,76 +89,96 @@ impl Builder {
         self.next - 1
     }
 
-    fn set(&mut self, op: Op) -> Src {
+    fn literal(&mut self, x: f64) -> u32 {
+        if let Some(&r) = self.literal_reg.get(&x.to_bits()) {
+            return r;
+        }
+        let r = self.literals.len() as u32 | LITERAL;
+        self.literals.push(x);
+        self.literal_reg.insert(x.to_bits(), r);
+        r
+    }
+
+    fn load(&mut self, region: Region, i: u32) -> u32 {
+        if let Some(&r) = self.load_reg.get(&(region, i)) {
+            return r;
+        }
         let r = self.reg();
-        self.code.push(Ins::Set(r, op));
-        Src::Reg(r)
+        self.loads.push((r, region, i));
+        self.load_reg.insert((region, i), r);
+        r
+    }
+
+    fn set(&mut self, ins: impl FnOnce(u32) -> Ins) -> u32 {
+        let r = self.reg();
+        self.code.push(ins(r));
+        r
     }
 
     /// Flattens an expression tree (depth bounded by the lowering).
-    fn expr(&mut self, e: &Expr, vars: &[u32]) -> Src {
+    fn expr(&mut self, e: &Expr, vars: &[u32]) -> u32 {
         match e {
-            Expr::Input(Input::Coord(i)) => Src::Coord(*i),
-            Expr::Input(Input::Speed(i)) => Src::Speed(*i),
-            Expr::Input(Input::State(i)) => Src::State(*i),
-            Expr::Input(Input::U(i)) => Src::U(*i),
-            Expr::Input(Input::Rate(i)) => Src::Rate(*i),
-            Expr::Input(Input::Const(k)) => Src::Const(*k),
-            Expr::Input(Input::Param(i)) => Src::Param(*i),
-            Expr::Var(v) => Src::Reg(vars[*v as usize]),
-            Expr::Lit(x) => Src::Lit(*x),
+            Expr::Input(Input::Coord(i)) => self.load(Region::Coord, *i),
+            Expr::Input(Input::Speed(i)) => self.load(Region::Speed, *i),
+            Expr::Input(Input::State(i)) => self.load(Region::State, *i),
+            Expr::Input(Input::U(i)) => self.load(Region::U, *i),
+            Expr::Input(Input::Rate(i)) => self.load(Region::Rate, *i),
+            Expr::Input(Input::Const(k)) => self.load(Region::Const, *k),
+            Expr::Input(Input::Param(i)) => self.load(Region::Param, *i),
+            Expr::Var(v) => vars[*v as usize],
+            Expr::Lit(x) => self.literal(*x),
             Expr::Sum(ts) => {
-                let mut acc: Option<Src> = None;
+                let mut acc: Option<u32> = None;
                 for (neg, t) in ts {
                     let x = self.expr(t, vars);
                     acc = Some(match (acc, neg) {
                         (None, false) => x,
-                        (None, true) => self.set(Op::Neg(x)),
-                        (Some(a), false) => self.set(Op::Add(a, x)),
-                        (Some(a), true) => self.set(Op::Sub(a, x)),
+                        (None, true) => self.set(|d| Ins::Neg(d, x)),
+                        (Some(a), false) => self.set(|d| Ins::Add(d, a, x)),
+                        (Some(a), true) => self.set(|d| Ins::Sub(d, a, x)),
                     });
                 }
-                acc.unwrap_or(Src::Lit(0.0))
+                acc.unwrap_or_else(|| self.literal(0.0))
             }
             Expr::Neg(a) => {
                 let x = self.expr(a, vars);
-                self.set(Op::Neg(x))
+                self.set(|d| Ins::Neg(d, x))
             }
             Expr::Mul(fs) => {
-                let mut acc: Option<Src> = None;
+                let mut acc: Option<u32> = None;
                 for f in fs {
                     let x = self.expr(f, vars);
                     acc = Some(match acc {
                         None => x,
-                        Some(a) => self.set(Op::Mul(a, x)),
+                        Some(a) => self.set(|d| Ins::Mul(d, a, x)),
                     });
                 }
-                acc.unwrap_or(Src::Lit(1.0))
+                acc.unwrap_or_else(|| self.literal(1.0))
             }
             Expr::Div(a, b) => {
                 let (x, y) = (self.expr(a, vars), self.expr(b, vars));
-                self.set(Op::Div(x, y))
+                self.set(|d| Ins::Div(d, x, y))
             }
             Expr::Sqrt(a) => {
                 let x = self.expr(a, vars);
-                self.set(Op::Sqrt(x))
+                self.set(|d| Ins::Sqrt(d, x))
             }
             Expr::Call(f, a) => {
                 let x = self.expr(a, vars);
                 // A lone sin or cos is libm's, as in the generated code.
-                self.set(Op::Call(*f, x))
+                self.set(|d| Ins::Call(d, *f, x))
             }
             Expr::Atan2(a, b) => {
                 let (x, y) = (self.expr(a, vars), self.expr(b, vars));
-                self.set(Op::Atan2(x, y))
+                self.set(|d| Ins::Atan2(d, x, y))
             }
             Expr::Powf(a, b) => {
                 let (x, y) = (self.expr(a, vars), self.expr(b, vars));
-                self.set(Op::Powf(x, y))
+                self.set(|d| Ins::Powf(d, x, y))
             }
             Expr::Select(c, a, b) => {
                 let (c, x, y) = (self.expr(c, vars), self.expr(a, vars), self.expr(b, vars));
-                self.set(Op::Select(c, x, y))
+                self.set(|d| Ins::Select(d, c, x, y))
             }
         }
     }
@@ -165,16 +188,18 @@ fn compile(f: &Function, trig: Trig) -> CompiledFunction {
     let mut b = Builder {
         code: Vec::new(),
         next: 0,
+        literals: Vec::new(),
+        literal_reg: Default::default(),
+        loads: Vec::new(),
+        load_reg: Default::default(),
         kernel: trig == Trig::Kernel,
     };
     let mut vars = vec![0u32; f.n_vars as usize];
     for s in &f.stmts {
         match s {
             Stmt::Let { var, value } => {
-                let x = b.expr(value, &vars);
-                let r = b.reg();
-                b.code.push(Ins::Set(r, Op::Copy(x)));
-                vars[*var as usize] = r;
+                // SSA: the value's register is the temporary's.
+                vars[*var as usize] = b.expr(value, &vars);
             }
             Stmt::SinCos { sin, cos, arg } => {
                 let x = b.expr(arg, &vars);
@@ -202,14 +227,54 @@ fn compile(f: &Function, trig: Trig) -> CompiledFunction {
             }
         }
     }
-    CompiledFunction {
-        kind: f.kind,
-        code: b.code,
-        n_regs: b.next as usize,
-        n_out: f.n_out,
-    }
+    b.finish(f)
 }
 
+/// Marks a literal's register while building: literals are numbered apart
+/// and placed first once their count is known.
+const LITERAL: u32 = 1 << 31;
+
+impl Builder {
+    fn finish(self, f: &Function) -> CompiledFunction {
+        let nl = self.literals.len() as u32;
+        let at = |r: u32| {
+            if r & LITERAL != 0 {
+                r & !LITERAL
+            } else {
+                r + nl
+            }
+        };
+        let code = self
+            .code
+            .iter()
+            .map(|ins| match *ins {
+                Ins::Add(d, a, b) => Ins::Add(at(d), at(a), at(b)),
+                Ins::Sub(d, a, b) => Ins::Sub(at(d), at(a), at(b)),
+                Ins::Neg(d, a) => Ins::Neg(at(d), at(a)),
+                Ins::Mul(d, a, b) => Ins::Mul(at(d), at(a), at(b)),
+                Ins::Div(d, a, b) => Ins::Div(at(d), at(a), at(b)),
+                Ins::Sqrt(d, a) => Ins::Sqrt(at(d), at(a)),
+                Ins::Call(d, g, a) => Ins::Call(at(d), g, at(a)),
+                Ins::Atan2(d, a, b) => Ins::Atan2(at(d), at(a), at(b)),
+                Ins::Powf(d, a, b) => Ins::Powf(at(d), at(a), at(b)),
+                Ins::Select(d, c, a, b) => Ins::Select(at(d), at(c), at(a), at(b)),
+                Ins::SinCos(s, c, a, k) => Ins::SinCos(at(s), at(c), at(a), k),
+                Ins::Store(slot, a) => Ins::Store(slot, at(a)),
+                Ins::Pivot(a, s, code) => Ins::Pivot(at(a), s.map(at), code),
+                Ins::FiniteOutputs(code) => Ins::FiniteOutputs(code),
+                Ins::Condition(a, t, s) => Ins::Condition(at(a), t, s.map(at)),
+            })
+            .collect();
+        CompiledFunction {
+            kind: f.kind,
+            loads: self.loads.iter().map(|&(r, g, i)| (at(r), g, i)).collect(),
+            literals: self.literals,
+            code,
+            n_regs: (nl + self.next) as usize,
+            n_out: f.n_out,
+        }
+    }
+}
 /// Scratch space for [`Tape::run`], reused across calls so that running a
 /// function does not allocate.
 #[derive(Clone, Debug, Default)]
@@ -319,65 +384,59 @@ impl Tape {
         if regs.0.len() < f.n_regs {
             regs.0.resize(f.n_regs, 0.0);
         }
-        let r = &mut regs.0;
-        let get = |r: &[f64], s: Src| -> f64 {
-            match s {
-                Src::Reg(i) => r[i as usize],
-                Src::Coord(i) => q[i as usize],
-                Src::Speed(i) => qd[i as usize],
-                Src::State(i) => z[i as usize],
-                Src::U(i) => u[i as usize],
-                Src::Rate(i) => xdot[i as usize],
-                Src::Const(k) => c[k as usize],
-                Src::Param(i) => p[i as usize],
-                Src::Lit(x) => x,
-            }
-        };
+        let r = &mut regs.0[..f.n_regs];
+        r[..f.literals.len()].copy_from_slice(&f.literals);
+        for &(reg, region, i) in &f.loads {
+            let from = match region {
+                Region::Coord => q,
+                Region::Speed => qd,
+                Region::State => z,
+                Region::U => u,
+                Region::Rate => xdot,
+                Region::Const => c,
+                Region::Param => p,
+            };
+            r[reg as usize] = from[i as usize];
+        }
         for ins in &f.code {
             match *ins {
-                Ins::Set(dst, op) => {
-                    let v = match op {
-                        Op::Copy(a) => get(r, a),
-                        Op::Add(a, b) => get(r, a) + get(r, b),
-                        Op::Sub(a, b) => get(r, a) - get(r, b),
-                        Op::Neg(a) => -get(r, a),
-                        Op::Mul(a, b) => get(r, a) * get(r, b),
-                        Op::Div(a, b) => get(r, a) / get(r, b),
-                        Op::Sqrt(a) => get(r, a).sqrt(),
-                        Op::Call(func, a) => func.apply(get(r, a)),
-                        Op::Atan2(a, b) => get(r, a).atan2(get(r, b)),
-                        Op::Powf(a, b) => get(r, a).powf(get(r, b)),
-                        Op::Select(cnd, a, b) => {
-                            if get(r, cnd) > 0.0 {
-                                get(r, a)
-                            } else {
-                                get(r, b)
-                            }
-                        }
-                    };
-                    r[dst as usize] = v;
+                Ins::Add(d, a, b) => r[d as usize] = r[a as usize] + r[b as usize],
+                Ins::Sub(d, a, b) => r[d as usize] = r[a as usize] - r[b as usize],
+                Ins::Neg(d, a) => r[d as usize] = -r[a as usize],
+                Ins::Mul(d, a, b) => r[d as usize] = r[a as usize] * r[b as usize],
+                Ins::Div(d, a, b) => r[d as usize] = r[a as usize] / r[b as usize],
+                Ins::Sqrt(d, a) => r[d as usize] = r[a as usize].sqrt(),
+                Ins::Call(d, func, a) => r[d as usize] = func.apply(r[a as usize]),
+                Ins::Atan2(d, a, b) => r[d as usize] = r[a as usize].atan2(r[b as usize]),
+                Ins::Powf(d, a, b) => r[d as usize] = r[a as usize].powf(r[b as usize]),
+                Ins::Select(d, cnd, a, b) => {
+                    r[d as usize] = if r[cnd as usize] > 0.0 {
+                        r[a as usize]
+                    } else {
+                        r[b as usize]
+                    }
                 }
                 Ins::SinCos(s, co, a, kernel) => {
-                    let x = get(r, a);
+                    let x = r[a as usize];
                     let (sv, cv) = if kernel { sin_cos(x) } else { x.sin_cos() };
                     r[s as usize] = sv;
                     r[co as usize] = cv;
                 }
-                Ins::Store(slot, a) => out[slot as usize] = get(r, a),
+                Ins::Store(slot, a) => out[slot as usize] = r[a as usize],
                 Ins::Pivot(a, scale, code) => {
-                    let d = get(r, a);
-                    let tol = scale.map_or(0.0, |s| PIVOT_TOLERANCE * get(r, s).abs());
+                    let d = r[a as usize];
+                    let tol = scale.map_or(0.0, |s| PIVOT_TOLERANCE * r[s as usize].abs());
                     if d.is_nan() || d <= tol {
                         return Err(code);
                     }
                 }
                 Ins::Condition(a, test, scale) => {
-                    let v = get(r, a);
+                    let v = r[a as usize];
                     let holds = match test {
                         Test::Positive => v > 0.0,
                         Test::NonNegative => v >= 0.0,
                         Test::Zero => {
-                            let s = scale.map_or(1.0, |s| get(r, s).abs().max(1.0));
+                            let s = scale.map_or(1.0, |s| r[s as usize].abs().max(1.0));
                             v.abs() <= ZERO_TOLERANCE * s
                         }
                     };
