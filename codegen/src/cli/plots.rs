@@ -59,14 +59,16 @@ pub fn plot(
     Ok([svg, png])
 }
 
-/// An RGB buffer of `size` as a PNG file.
+/// An RGB buffer of `size` as a PNG file. Default compression: `Best` made
+/// files 1.3% smaller and took most of a short simulate's wall time
+/// (sphere_muscle_wrapped, whole process: 134 ms with it, 75 ms without).
 pub fn write_png(path: &Path, size: (u32, u32), rgb: &[u8]) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     let file = std::fs::File::create(path).map_err(|e| err(&e))?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    enc.set_compression(png::Compression::Best);
+    enc.set_compression(png::Compression::Default);
     enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
     let mut w = enc.write_header().map_err(|e| err(&e))?;
     w.write_image_data(rgb).map_err(|e| err(&e))?;
