@@ -94,6 +94,33 @@ fn grouped(a: &mut Arena, parts: Vec<(Vec<ExprId>, Vec<ExprId>)>) -> Vec<(ExprId
     out
 }
 
+/// Whether summing each group's numeric coefficients keeps what the terms
+/// computed apart: not when one swamps another (1e20·(q + s) + 8·q as
+/// (1e20 + 8)·q + 1e20·s loses the 8·q where q + s cancels) or when they
+/// cancel each other.
+fn sums_safely(a: &Arena, groups: &[(ExprId, Vec<ExprId>)]) -> bool {
+    groups.iter().all(|(_, cs)| {
+        let nums: Vec<f64> = cs
+            .iter()
+            .filter_map(|&c| a.as_num(c))
+            .map(|n| n.to_f64())
+            .collect();
+        if nums.len() < 2 {
+            return true;
+        }
+        let max = nums.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let min = nums.iter().fold(f64::INFINITY, |m, x| m.min(x.abs()));
+        let sum: f64 = nums.iter().sum();
+        max <= min * SPREAD && sum.abs() * CANCEL >= max
+    })
+}
+
+/// The largest ratio of two numeric coefficients summed into one (2^26:
+/// half the digits of the smaller one survive), and of a sum of them to
+/// its largest term (2^10).
+const SPREAD: f64 = 67_108_864.0;
+const CANCEL: f64 = 1024.0;
+
 fn collect_one(a: &mut Arena, terms_in: &[ExprId]) -> ExprId {
     let sum = a.add(terms_in);
     let Node::Add(ts) = a.node(sum).clone() else {
@@ -116,11 +143,14 @@ fn collect_one(a: &mut Arena, terms_in: &[ExprId]) -> ExprId {
         !p.is_empty() && matches!(s.as_slice(), [x] if matches!(a.node(*x), Node::Add(_)))
     });
     let plain = grouped(a, terms(a, &ts, false));
+    if !sums_safely(a, &plain) {
+        return sum;
+    }
     let mut best = plain;
     if expandable {
         let expanded = grouped(a, terms(a, &ts, true));
         // Never a longer sum: each group costs what a term did.
-        if expanded.len() <= ts.len() {
+        if expanded.len() <= ts.len() && sums_safely(a, &expanded) {
             best = expanded;
         }
     }
@@ -214,6 +244,15 @@ mod tests {
         let three = a.int(3);
         let t2 = a.mul2(three, c);
         let e = a.add2(t1, t2);
+        assert_eq!(collect_sums(&mut a, &[e])[0], e);
+        // Regression (model_fuzz at 3000 cases): 1e20·(q + r) + 8·q stays
+        // whole; (1e20 + 8)·q + 1e20·r gave 0 for 8q where q + r = 0.
+        let big = a.float(1e20);
+        let qr = a.add2(q, r);
+        let wide = a.mul2(big, qr);
+        let eight = a.int(8);
+        let small = a.mul2(eight, q);
+        let e = a.add2(wide, small);
         assert_eq!(collect_sums(&mut a, &[e])[0], e);
         // But p·cos q + 3·cos q share their state part.
         let t1 = a.mul2(p, c);

@@ -83,6 +83,23 @@ fn regroup(a: &mut Arena, x: ExprId) -> ExprId {
     }
 }
 
+/// Whether taking b^m out of b^e leaves exactly b^(e − m): the exponents
+/// are added in f64 once they are not small rationals, and 1e20 − 1 is
+/// 1e20 there, so s·s^(1e20 − 1) would be s^(1e20 + 1)·… where the model
+/// had s^1e20 (at s = −1 the sign flips).
+fn splits_exactly(e: Num, m: Num) -> bool {
+    let rest = e.plus(m.times(Num::Rat(Rational::integer(-1))));
+    if let (Num::Rat(_), Num::Rat(_), Num::Rat(_)) = (e, m, rest) {
+        return true;
+    }
+    // e − m exact in f64: its rounding error by TwoSum is zero.
+    let (x, y) = (e.to_f64(), -m.to_f64());
+    let s = x + y;
+    let yy = s - x;
+    let err = (x - (s - yy)) + (y - yy);
+    s.is_finite() && err == 0.0
+}
+
 /// A term as (coefficient, [(base, exponent)]).
 fn split(a: &mut Arena, t: ExprId) -> (Num, Vec<(ExprId, ExprId)>) {
     let factors: Vec<ExprId> = match a.node(t) {
@@ -174,7 +191,14 @@ fn factor_one(a: &mut Arena, terms: &[ExprId]) -> ExprId {
                     }
                 }
             }
-            if everywhere {
+            // Every term's exponent must split exactly around m.
+            let exact = everywhere
+                && parts.iter().all(|(_, fs)| {
+                    fs.iter()
+                        .filter(|(bb, _)| *bb == b)
+                        .all(|(_, ee)| a.as_num(*ee).is_some_and(|x| splits_exactly(x, m)))
+                });
+            if exact {
                 common.push((b, m));
             }
         }
@@ -245,6 +269,21 @@ fn partial(a: &mut Arena, terms: Vec<ExprId>, depth: u32) -> ExprId {
             }
         }
     }
+    // An exponent that does not split exactly around the least leaves the
+    // terms as they are.
+    if let Some(m) = least
+        && !with.iter().all(|&t| {
+            split(a, t)
+                .1
+                .iter()
+                .filter(|(x, _)| *x == b)
+                .all(|(_, e)| a.as_num(*e).is_none_or(|n| splits_exactly(n, m)))
+        })
+    {
+        let mut all = with;
+        all.extend(without);
+        return a.add(&all);
+    }
     let power = match least {
         Some(n) => {
             let e = a.num(n);
@@ -258,4 +297,38 @@ fn partial(a: &mut Arena, terms: Vec<ExprId>, depth: u32) -> ExprId {
     let grouped = a.mul2(power, inner);
     let rest = partial(a, without, depth + 1);
     a.add2(grouped, rest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::expr::{Evaluator, Inputs};
+
+    #[test]
+    fn a_base_whose_exponents_do_not_split_exactly_stays_in_its_terms() {
+        // Regression (model_fuzz at 3000 cases): s − 1e20·s^1e20 became
+        // s·(1 − 1e20·s^(1e20 − 1)), and 1e20 − 1 is 1e20 in f64: at
+        // s = −1 the product's sign flipped.
+        let mut a = Arena::new();
+        let s = a.new_coord("s");
+        let big = a.float(1e20);
+        let p = a.pow(s, big);
+        let m = a.float(-1e20);
+        let t = a.mul2(m, p);
+        let e = a.add2(s, t);
+        let out = factor_sums(&mut a, &[e])[0];
+        let inputs = Inputs {
+            q: &[-1.0],
+            ..Default::default()
+        };
+        let v = Evaluator::new(&a, &[e, out]).eval(&inputs);
+        assert_eq!(v[0], v[1], "{v:?}");
+        // Small exponents still factor: s + 3·s² → s·(1 + 3·s).
+        let three = a.int(3);
+        let s2 = a.powi(s, 2);
+        let t = a.mul2(three, s2);
+        let e = a.add2(s, t);
+        let out = factor_sums(&mut a, &[e])[0];
+        assert!(matches!(a.node(out), Node::Mul(_)), "{:?}", a.node(out));
+    }
 }
