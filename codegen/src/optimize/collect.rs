@@ -115,6 +115,26 @@ fn sums_safely(a: &Arena, groups: &[(ExprId, Vec<ExprId>)]) -> bool {
     })
 }
 
+/// Whether the expanded terms' numeric coefficients stay within [`SPREAD`]
+/// of one another: expanding 2e20·(q + s) beside a 4.5 sums 2e20·q + 4.5
+/// first, and the 4.5 is lost where q + s cancels.
+fn expands_safely(a: &Arena, parts: &[(Vec<ExprId>, Vec<ExprId>)]) -> bool {
+    let mut max = 0.0f64;
+    let mut min = f64::INFINITY;
+    for (p, _) in parts {
+        let c: f64 = p
+            .iter()
+            .filter_map(|&f| a.as_num(f))
+            .map(|n| n.to_f64())
+            .product();
+        if c != 0.0 {
+            max = max.max(c.abs());
+            min = min.min(c.abs());
+        }
+    }
+    max <= min * SPREAD
+}
+
 /// The largest ratio of two numeric coefficients summed into one (2^26:
 /// half the digits of the smaller one survive), and of a sum of them to
 /// its largest term (2^10).
@@ -147,7 +167,7 @@ fn collect_one(a: &mut Arena, terms_in: &[ExprId]) -> ExprId {
         return sum;
     }
     let mut best = plain;
-    if expandable {
+    if expandable && expands_safely(a, &terms(a, &ts, true)) {
         let expanded = grouped(a, terms(a, &ts, true));
         // Never a longer sum: each group costs what a term did.
         if expanded.len() <= ts.len() && sums_safely(a, &expanded) {
@@ -253,6 +273,13 @@ mod tests {
         let eight = a.int(8);
         let small = a.mul2(eight, q);
         let e = a.add2(wide, small);
+        assert_eq!(collect_sums(&mut a, &[e])[0], e);
+        // Nor is 2e20·(q + r) + 4.5 + p expanded (model_fuzz at 20000
+        // cases): 2e20·q + 4.5 summed first loses the 4.5.
+        let big = a.float(2e20);
+        let wide = a.mul2(big, qr);
+        let half = a.float(4.5);
+        let e = a.add(&[wide, half, p]);
         assert_eq!(collect_sums(&mut a, &[e])[0], e);
         // But p·cos q + 3·cos q share their state part.
         let t1 = a.mul2(p, c);
