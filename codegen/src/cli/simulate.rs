@@ -417,18 +417,9 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                 };
                 let mut left = opts.clone();
                 left.max_steps = a.max_steps.saturating_sub(stats.accepted + stats.rejected).max(1);
-                let run = if a.method == "dop853" {
-                    integrate::dop853(&mut rhs, t, &x, a.t_end, &left, sample)
-                } else {
-                    integrate::dopri5(&mut rhs, t, &x, a.t_end, &left, sample)
-                };
-                let s = match run {
-                    Ok(s) => s,
-                    Err(e) => break 'adaptive Err(e),
-                };
-                stats.accepted += s.accepted;
-                stats.rejected += s.rejected;
-                stats.rhs_evaluations += s.rhs_evaluations;
+                if let Err(e) = adaptive_run(&a.method, &mut rhs, (t, &x, a.t_end), &left, sample, &mut stats) {
+                    break 'adaptive Err(e);
+                }
                 // The step that crossed evaluated the rhs on both sides of
                 // the switch, which its error estimate does not see (a
                 // jump of 3e-9 in the wrapped seed's energy at rtol 1e-10):
@@ -452,18 +443,10 @@ fn simulate(model: &Model, a: &Args) -> Result<(), String> {
                             x_at_event.copy_from_slice(x1);
                             traj.sample_until(step, te, &mut rec)
                         };
-                        let run = if a.method == "dop853" {
-                            integrate::dop853(&mut rhs, ts, &xs, te, &to_event, sample)
-                        } else {
-                            integrate::dopri5(&mut rhs, ts, &xs, te, &to_event, sample)
-                        };
-                        let s = match run {
-                            Ok(s) => s,
-                            Err(e) => break 'adaptive Err(e),
-                        };
-                        stats.accepted += s.accepted;
-                        stats.rejected += s.rejected;
-                        stats.rhs_evaluations += s.rhs_evaluations;
+                        let span = (ts, &xs[..], te);
+                        if let Err(e) = adaptive_run(&a.method, &mut rhs, span, &to_event, sample, &mut stats) {
+                            break 'adaptive Err(e);
+                        }
                         Some((te, x_at_event, h))
                     }
                     Some(c) => Some((c.t, c.x, c.h)),
@@ -702,6 +685,31 @@ impl Progress {
             bar.finish_and_clear();
         }
     }
+}
+
+/// One run of DOP853 or DOPRI5 over (t0, x0, t_end), its counts added to
+/// `stats`.
+fn adaptive_run<F, O>(
+    method: &str,
+    rhs: &mut F,
+    (t0, x0, t_end): (f64, &[f64], f64),
+    opts: &Options,
+    sample: O,
+    stats: &mut integrate::Stats,
+) -> Result<(), IntegrateError<RhsError>>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>,
+    O: FnMut(&integrate::DenseStep, &[f64]) -> integrate::Flow,
+{
+    let s = if method == "dop853" {
+        integrate::dop853(rhs, t0, x0, t_end, opts, sample)?
+    } else {
+        integrate::dopri5(rhs, t0, x0, t_end, opts, sample)?
+    };
+    stats.accepted += s.accepted;
+    stats.rejected += s.rejected;
+    stats.rhs_evaluations += s.rhs_evaluations;
+    Ok(())
 }
 
 /// Where a step crossed a switch: the time and the dense state there, and
