@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::Command;
 
 use sinew_codegen::builder::render;
-use sinew_codegen::optimize::Program;
+use sinew_codegen::optimize::{Kind, Program, Stmt};
 
 use support::clang_available;
 
@@ -571,6 +571,49 @@ fn wrapping_models_raise_no_fp_exception_with_traps_enabled() {
         );
         let _ = std::fs::remove_dir_all(dir);
     }
+}
+
+#[test]
+fn a_long_chain_checks_its_pivots_last_and_a_failing_one_raises_no_fp_exception() {
+    // A 3-D chain of point masses keeps far more values live than the
+    // registers hold, so its rhs checks its pivots after its outputs
+    // (optimize/checks.rs). Straight (every q = 0, the harness's first
+    // state) the first joint turns nothing, its pivot is 0, and the
+    // division by it must divide by its guard instead: no SIGFPE. (Nine
+    // joints: the last turns about y, so only straight chains are singular.)
+    let n = 9;
+    let mut src = String::from(
+        "fn point_chain() {\n    let N = ReferenceFrame::inertial();\n    let O = Point::fixed();\n",
+    );
+    let (mut frame, mut joint) = ("N".to_string(), "O".to_string());
+    for i in 1..=n {
+        let axis = ["x", "y", "z"][(i - 1) % 3];
+        src.push_str(&format!(
+            "    let q{i} = coordinate(0.1, 0.0);\n    let A{i} = {frame}.orient_axis({frame}.{axis}, q{i});\n    let P{i} = {joint}.locate(A{i}.x);\n    particle(P{i}, 1.0);\n"
+        ));
+        frame = format!("A{i}");
+        joint = format!("P{i}");
+    }
+    src.push_str("    gravity(-9.81 * N.z);\n}\n");
+    let dir = std::env::temp_dir().join(format!("sinew-c-traps-chain-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let program = write_model("point_chain", &src, &dir);
+    let rhs = program.function(Kind::Rhs);
+    let last_store = rhs
+        .stmts
+        .iter()
+        .rposition(|s| matches!(s, Stmt::Store { .. }))
+        .unwrap();
+    let pivots: Vec<usize> = (0..rhs.stmts.len())
+        .filter(|&i| matches!(rhs.stmts[i], Stmt::RequirePivot { .. }))
+        .collect();
+    assert!(!pivots.is_empty() && pivots.iter().all(|&i| i > last_store));
+    let samples = 2_000;
+    std::fs::write(dir.join("main.c"), trap_harness(&program, samples)).unwrap();
+    let ok = build_and_run("gcc", &["-std=c99"], &dir, &program.model_name, "traps");
+    // Every state but the straight one is regular.
+    assert_eq!(ok[0], samples as f64);
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]

@@ -201,7 +201,8 @@ impl std::error::Error for BatchError {
 /// A model's equations of motion M(q) q̈ = f(q, q̇, z, u) and first-order
 /// states ż = g(q, q̇, z, u), with its names and defaults. Slices have the
 /// lengths the consts give: `p` NP, `c` NC, `q` NQ, `x` 2·NQ + NZ
-/// (= [q; q̇; z]), `u` NU, `m` NQ·NQ row-major, `y` NY.
+/// (= [q; q̇; z]), `u` NU, `m` NQ·NQ row-major, `y` NY. A function that
+/// returns an error leaves its output slice unspecified.
 pub trait System {
     const NAME: &'static str;
     const NQ: usize;

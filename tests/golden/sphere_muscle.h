@@ -27,6 +27,7 @@
  *    2  Bx * Bx + By * By + Bz * Bz > R * R
  *
  * Return codes: 0 success, 1 singular mass matrix, 2 non-finite result, 3 invalid parameters.
+ * On a nonzero return the outputs hold no result: what is in them is unspecified.
  */
 #ifndef SINEW_SPHERE_MUSCLE_H
 #define SINEW_SPHERE_MUSCLE_H

@@ -74,6 +74,18 @@ fn rhs_by_articulated(
     f
 }
 
+/// The last step of every function. One too big for the registers (a long
+/// chain's rhs) gets its checks last and its statements ordered for
+/// pressure; the others stay as lowered.
+fn settle(functions: &mut [Function]) {
+    for f in functions {
+        if super::schedule::max_live(&f.stmts) > super::schedule::CROWDED {
+            super::checks::defer(&mut f.stmts);
+            super::schedule::by_pressure(&mut f.stmts);
+        }
+    }
+}
+
 /// Stores [q̇; q̈; ż] and checks them.
 fn finish_rhs(mut lw: Lowerer<'_>, qdd: Vec<Expr>, zdot: Vec<Expr>) -> Function {
     let n = qdd.len();
@@ -257,6 +269,7 @@ pub(super) fn build(
         Kind::Outputs,
         true,
     ));
+    settle(&mut functions);
 
     // The derivatives cost about NX rhs's: far over the budget, Auto does
     // not build them only to drop them (1 s for the 3-D 20-link chain).
@@ -277,7 +290,7 @@ pub(super) fn build(
         // constants of theirs in prepare).
         let mut darena = arena.clone();
         let mut dconsts = consts.clone();
-        let fs = super::jacobian::functions(
+        let mut fs = super::jacobian::functions(
             &mut darena,
             &mut dconsts,
             mass_matrix,
@@ -285,6 +298,7 @@ pub(super) fn build(
             &rates,
             model.inputs.len(),
         );
+        settle(&mut fs);
         let operations: usize = fs.iter().map(|f| f.op_counts().total()).sum();
         if derivatives == super::Derivatives::Auto && operations > super::DERIVATIVE_BUDGET {
             super::DerivativeStatus::OverBudget {
@@ -306,8 +320,11 @@ pub(super) fn build(
         false,
     );
     prep.n_out = croots.len();
-    functions.insert(0, prep);
     let (check, constraints) = check_parameters(&mut arena, &mut consts, model);
+    let mut last = [prep, check];
+    settle(&mut last);
+    let [prep, check] = last;
+    functions.insert(0, prep);
     functions.push(check);
 
     Program {

@@ -1,23 +1,28 @@
 //! The optimizer: from a model's expressions to straight-line programs, the
 //! one intermediate representation every emitter prints.
 //!
-//! Per generated function, the reachable part of the shared DAG is
-//! scheduled in id order (a topological order); a node gets a temporary only
-//! when it is used more than once; integer powers become multiplication
-//! chains; a shared `x^-1` is one reciprocal; sin and cos of one argument are
+//! Per generated function, the reachable part of the shared DAG is lowered
+//! in id order (a topological order); a node gets a temporary only when it
+//! is used more than once; integer powers become multiplication chains; a
+//! shared `x^-1` is one reciprocal; sin and cos of one argument are
 //! computed together; and every subexpression that depends on parameters
 //! only is moved into `prepare`, which fills the constants array `c` once
-//! per parameter set.
+//! per parameter set. In a function that keeps more values live than
+//! `schedule::CROWDED`, the checks then move after the outputs
+//! (`checks.rs`) and the statements are reordered for register pressure
+//! (`schedule.rs`).
 //!
 //! **Invariant:** the IR knows nothing of mechanics or of any target
 //! language; emitters know nothing of expressions or mechanics.
 
 mod articulated;
+mod checks;
 mod collect;
 mod count;
 mod factor;
 mod jacobian;
 mod lower;
+mod schedule;
 mod solve;
 pub mod tape;
 
