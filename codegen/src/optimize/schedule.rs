@@ -296,4 +296,103 @@ mod tests {
         let def1 = pos(&|s| matches!(s, Stmt::Let { var: 1, .. }));
         assert!(def1 < store1 && store1 < store0 && store0 < check && def0 < store0);
     }
+
+    /// A random straight-line program: lets and sin/cos statements reading
+    /// earlier variables, with stores and pivot checks among them.
+    fn random_program(choices: &[(u8, u16, u16)]) -> Vec<Stmt> {
+        let mut stmts = Vec::new();
+        let mut defined: Vec<u32> = Vec::new();
+        let mut next = 0u32;
+        let mut slot = 0u32;
+        for &(kind, a, b) in choices {
+            let pick = |k: u16, defined: &[u32]| -> Expr {
+                if defined.is_empty() {
+                    x(k as u32 % 3)
+                } else {
+                    Expr::Var(defined[k as usize % defined.len()])
+                }
+            };
+            let (ea, eb) = (pick(a, &defined), pick(b, &defined));
+            match kind % 6 {
+                0..=2 => {
+                    stmts.push(let_(next, Expr::Sum(vec![(false, ea), (true, eb)])));
+                    defined.push(next);
+                    next += 1;
+                }
+                3 => {
+                    stmts.push(Stmt::SinCos {
+                        sin: next,
+                        cos: next + 1,
+                        arg: ea,
+                    });
+                    defined.extend([next, next + 1]);
+                    next += 2;
+                }
+                4 => {
+                    stmts.push(Stmt::Store { slot, value: ea });
+                    slot += 1;
+                }
+                // A code of its own, so that every statement is distinct.
+                _ => stmts.push(Stmt::RequirePivot {
+                    value: ea,
+                    scale: Some(eb),
+                    code: stmts.len() as i32,
+                }),
+            }
+        }
+        stmts
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_order_is_a_permutation_that_keeps_every_dependence_and_every_pair(
+            choices in proptest::collection::vec((0u8..6, 0u16..1000, 0u16..1000), 0..120)
+        ) {
+            let old = random_program(&choices);
+            let mut new = old.clone();
+            by_pressure(&mut new);
+            proptest::prop_assert_eq!(new.len(), old.len());
+            let at = |s: &Stmt| old.iter().position(|o| o == s).expect("a statement of the old program");
+            let mut seen = vec![false; old.len()];
+            for s in &new {
+                let i = at(s);
+                proptest::prop_assert!(!seen[i]);
+                seen[i] = true;
+            }
+            // Every read after its definition.
+            let mut defined = std::collections::HashSet::new();
+            for s in &new {
+                for v in uses(s) {
+                    proptest::prop_assert!(defined.contains(&v), "t{} read before it is defined", v);
+                }
+                defined.extend(defs(s));
+            }
+            // Stores and checks in their old order.
+            let anchors = |p: &[Stmt]| -> Vec<usize> {
+                p.iter().filter(|s| !is_pure(s)).map(at).collect()
+            };
+            let kept = anchors(&new);
+            let mut sorted = kept.clone();
+            sorted.sort_unstable();
+            proptest::prop_assert_eq!(kept, sorted);
+            // A pair the emitters fuse (adjacent sin/cos, the second not
+            // reading the first) stays adjacent when both were ready together.
+            let pos: Vec<usize> = (0..old.len())
+                .map(|i| new.iter().position(|s| *s == old[i]).expect("present"))
+                .collect();
+            let mut k = 0;
+            while k + 1 < old.len() {
+                if let (Stmt::SinCos { .. }, Stmt::SinCos { .. }) = (&old[k], &old[k + 1])
+                    && !uses(&old[k + 1]).iter().any(|v| defs(&old[k]).contains(v))
+                {
+                    if uses(&old[k]).is_empty() && uses(&old[k + 1]).is_empty() {
+                        proptest::prop_assert_eq!(pos[k].abs_diff(pos[k + 1]), 1);
+                    }
+                    k += 2;
+                } else {
+                    k += 1;
+                }
+            }
+        }
+    }
 }
