@@ -467,6 +467,33 @@ fn auto_leaves_out_derivatives_over_the_budget_and_says_so() {
         Program::build(&long).derivatives,
         DerivativeStatus::OverBudget { estimated: true, operations } if operations > 4 * DERIVATIVE_BUDGET
     ));
+    // So does a chain whose rhs takes the articulated solve: its derivatives
+    // use M's LDLᵀ, and the estimate counts that (the planar 20-link chain's
+    // were built, 144,593 operations, and dropped: 0.25 s of a 0.27 s emit).
+    let mut src = String::from(
+        "fn planar() {\n    let N = ReferenceFrame::inertial();\n    let O = Point::fixed();\n",
+    );
+    let (mut frame, mut joint) = ("N".to_string(), "O".to_string());
+    for i in 1..=20 {
+        src.push_str(&format!(
+            "    let q{i} = coordinate(0.1, 0.0);\n    let A{i} = {frame}.orient_axis({frame}.z, q{i});\n    let G{i} = {joint}.locate(0.5 * A{i}.x);\n    let P{i} = {joint}.locate(A{i}.x);\n    rigid_body(G{i}, A{i}, 1.0, inertia(A{i}, 0, 0, 0.08));\n"
+        ));
+        frame = format!("A{i}");
+        joint = format!("P{i}");
+    }
+    src.push_str("    gravity(-9.81 * N.y);\n}\n");
+    let planar = Program::build(&sinew_codegen::parse_model(&src, "planar.rs").unwrap());
+    assert_eq!(
+        planar.rhs_solve,
+        sinew_codegen::optimize::RhsSolve::Articulated
+    );
+    assert!(matches!(
+        planar.derivatives,
+        DerivativeStatus::OverBudget {
+            estimated: true,
+            ..
+        }
+    ));
     let small = sinew_codegen::samples::n_link_chain(4);
     let small = sinew_codegen::parse_model(&small, "chain.rs").unwrap();
     assert_eq!(

@@ -234,6 +234,7 @@ pub(super) fn build(
         .articulated
         .as_ref()
         .filter(|_| solve != Some(RhsSolve::Ldlt));
+    let mut ldlt_ops = 0;
     let (rhs, rhs_solve) = match tree {
         Some(art) if solve == Some(RhsSolve::Articulated) => (
             rhs_by_articulated(&mut arena, &mut consts, art, &rates),
@@ -245,6 +246,7 @@ pub(super) fn build(
             let mut c2 = consts.clone();
             let by_ldlt = rhs_by_ldlt(&mut arena, &mut consts, mass_matrix, forcing, &rates);
             let by_tree = rhs_by_articulated(&mut arena, &mut c2, art, &rates);
+            ldlt_ops = by_ldlt.op_counts().total();
             if by_tree.op_counts().total() < by_ldlt.op_counts().total() {
                 consts = c2;
                 (by_tree, RhsSolve::Articulated)
@@ -277,7 +279,10 @@ pub(super) fn build(
         .iter()
         .find(|f| f.kind == Kind::Rhs)
         .map_or(0, |f| f.op_counts().total());
-    let estimate = rhs_ops * (2 * n + nz);
+    // They solve with M's LDLᵀ factors whichever solve the rhs took, so an
+    // articulated rhs counts as the LDLᵀ one (the planar 20-link chain's:
+    // 1,992 operations against 5,540; its derivatives measure 144,593).
+    let estimate = rhs_ops.max(ldlt_ops) * (2 * n + nz);
     let status = if derivatives == super::Derivatives::Off {
         super::DerivativeStatus::NotRequested
     } else if derivatives == super::Derivatives::Auto && estimate > 4 * super::DERIVATIVE_BUDGET {
