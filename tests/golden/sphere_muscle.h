@@ -27,7 +27,7 @@
  *    2  Bx * Bx + By * By + Bz * Bz > R * R
  *
  * Return codes: 0 success, 1 singular mass matrix, 2 non-finite result, 3 invalid parameters.
- * On a nonzero return the outputs hold no result: what is in them is unspecified.
+ * A nonzero return leaves a function's result array unspecified, unless its comment says what it writes.
  */
 #ifndef SINEW_SPHERE_MUSCLE_H
 #define SINEW_SPHERE_MUSCLE_H

@@ -191,7 +191,7 @@ fn header(p: &Program) -> String {
     }
     w.line(" *");
     w.line(format!(" * Return codes: 0 success, {CODE_SINGULAR} singular mass matrix, {CODE_NON_FINITE} non-finite result, {CODE_INVALID_PARAMETERS} invalid parameters."));
-    w.line(" * On a nonzero return the outputs hold no result: what is in them is unspecified.");
+    w.line(" * A nonzero return leaves a function's result array unspecified, unless its comment says what it writes.");
     w.line(" */");
     w.line(format!("#ifndef {guard}"));
     w.line(format!("#define {guard}"));

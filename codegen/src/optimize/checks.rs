@@ -1,4 +1,4 @@
-//! Checks moved to where they cost nothing: after the last output.
+//! Pivot checks moved to where they cost nothing: after the last output.
 //!
 //! A check in the middle of a function (a pivot of the solve) is an early
 //! return, so the C compiler splits the function into blocks there and
@@ -10,63 +10,109 @@
 //! same); after the last store nothing can move past them, the function is
 //! one block in the schedule's order, 110 KB and about 12 % faster.
 //!
-//! The return code does not change: statements are pure, so each check
-//! sees the same value, and the checks keep their order, so the first that
-//! fails still decides it. What a failing call leaves in its outputs is
-//! unspecified (the headers say so), as it already was for a non-finite
-//! result. A pivot used to return before its reciprocal was taken; now
-//! every division by a checked pivot divides by the guarded pivot
-//! (`pivot` where the check holds, else 1, tested exactly as the check
-//! tests it), so a failing input computes finite garbage and raises no
-//! floating-point exception (tests/c_backend.rs runs with traps on), and
-//! a passing one gets the bits it got before.
+//! What a caller sees does not change. The return code is the same:
+//! statements are pure, so each check sees the same value, and the checks
+//! keep their order, so the first that fails decides it. A passing call
+//! computes what it computed, bit for bit. A failing call used to return
+//! before it used the bad pivot; now it computes on, so the solve must not
+//! divide by that pivot, nor by later pivots made from garbage:
+//!
+//! - `ok_k`, a new temporary where check k stood, is positive while checks
+//!   1..k all hold (`ok_k = ok_{k−1} > 0 ? test_k : −1`, `test_k` the
+//!   check's own test written as a value that must be positive);
+//! - a division by pivot k, `a / d_k`, becomes
+//!   `ok_k > 0 ? a / (ok_k > 0 ? d_k : 1) : 0`, so after the first failure
+//!   every reciprocal is 0 and what follows is sums of the finite values
+//!   the old code had computed before it returned (no new operation can
+//!   raise a floating-point exception; tests/c_backend.rs runs with traps
+//!   on);
+//! - a check of a constant (a pivot that is a parameter-only `c[k]`, whose
+//!   reciprocal `prepare` computed) reads nothing the function computes, so
+//!   it goes first instead, where it returns before any use of it.
+//!
+//! The outputs of a failing call are unspecified (the headers say so), as
+//! they already were for a non-finite result.
 
-use super::{Expr, PIVOT_TOLERANCE, Stmt};
+use super::{Expr, Function, PIVOT_TOLERANCE, Stmt};
 use crate::expr::Func;
 
-fn is_check(s: &Stmt) -> bool {
-    matches!(s, Stmt::RequirePivot { .. } | Stmt::RequireCondition { .. })
+/// Whether the expression reads a temporary.
+fn reads_vars(e: &Expr) -> bool {
+    e.any(|x| matches!(x, Expr::Var(_)))
 }
 
-/// Moves every check to just after the last store (before the finite
-/// check of the outputs, which stays last), in their order, and guards the
-/// divisions by the pivots checked.
-pub(super) fn defer(stmts: &mut Vec<Stmt>) {
-    let (checks, mut rest): (Vec<Stmt>, Vec<Stmt>) =
-        std::mem::take(stmts).into_iter().partition(is_check);
-    let guards: Vec<(Expr, Expr)> = checks
-        .iter()
-        .filter_map(|c| match c {
-            Stmt::RequirePivot { value, scale, .. } => Some((value.clone(), guarded(value, scale))),
-            _ => None,
-        })
-        .collect();
-    if !guards.is_empty() {
-        for s in &mut rest {
-            match s {
-                Stmt::Let { value, .. } | Stmt::Store { value, .. } => {
-                    guard_divisions(value, &guards)
+/// Moves the pivot checks (see the module comment).
+pub(super) fn defer(f: &mut Function) {
+    let old = std::mem::take(&mut f.stmts);
+    let mut first = Vec::new();
+    let mut body = Vec::with_capacity(old.len() + 8);
+    let mut deferred = Vec::new();
+    // Per pivot checked so far: its value and its `ok` temporary.
+    let mut guards: Vec<(Expr, u32)> = Vec::new();
+    let mut ok: Option<u32> = None;
+    for mut s in old {
+        match &s {
+            Stmt::RequirePivot { value, scale, code } => {
+                let constant = !reads_vars(value) && !scale.as_ref().is_some_and(reads_vars);
+                // First only if no earlier check could have failed with
+                // another code.
+                if constant && deferred.iter().all(|d| code_of(d) == Some(*code)) {
+                    first.push(s);
+                    continue;
                 }
-                Stmt::SinCos { arg, .. } => guard_divisions(arg, &guards),
-                _ => {}
+                let test = test_value(value, scale);
+                let now = match ok {
+                    None => test,
+                    Some(prev) => Expr::Select(
+                        Box::new(Expr::Var(prev)),
+                        Box::new(test),
+                        Box::new(Expr::Lit(-1.0)),
+                    ),
+                };
+                let var = f.n_vars;
+                f.n_vars += 1;
+                body.push(Stmt::Let { var, value: now });
+                ok = Some(var);
+                guards.push((value.clone(), var));
+                deferred.push(s);
+            }
+            _ => {
+                if !guards.is_empty() {
+                    match &mut s {
+                        Stmt::Let { value, .. } | Stmt::Store { value, .. } => {
+                            guard_divisions(value, &guards)
+                        }
+                        Stmt::SinCos { arg, .. } => guard_divisions(arg, &guards),
+                        _ => {}
+                    }
+                }
+                body.push(s);
             }
         }
     }
-    let at = rest
+    let at = body
         .iter()
         .position(|s| matches!(s, Stmt::RequireFiniteOutputs { .. }))
-        .unwrap_or(rest.len());
-    let tail = rest.split_off(at);
-    rest.extend(checks);
-    rest.extend(tail);
-    *stmts = rest;
+        .unwrap_or(body.len());
+    let tail = body.split_off(at);
+    first.extend(body);
+    first.extend(deferred);
+    first.extend(tail);
+    f.stmts = first;
 }
 
-/// The pivot where its check holds, else 1: `value > 0`, or
-/// `value > tol·|scale|` as `value − tol·|scale| > 0` (the same test: a
-/// difference of finite doubles is zero only when they are equal).
-fn guarded(value: &Expr, scale: &Option<Expr>) -> Expr {
-    let cond = match scale {
+fn code_of(s: &Stmt) -> Option<i32> {
+    match s {
+        Stmt::RequirePivot { code, .. } => Some(*code),
+        _ => None,
+    }
+}
+
+/// The check as a value that must be positive: `value`, or `value −
+/// tol·|scale|` for `value > tol·|scale|` (the same test: a difference of
+/// finite doubles is zero only when they are equal).
+fn test_value(value: &Expr, scale: &Option<Expr>) -> Expr {
+    match scale {
         None => value.clone(),
         Some(sc) => Expr::Sum(vec![
             (false, value.clone()),
@@ -78,16 +124,11 @@ fn guarded(value: &Expr, scale: &Option<Expr>) -> Expr {
                 ]),
             ),
         ]),
-    };
-    Expr::Select(
-        Box::new(cond),
-        Box::new(value.clone()),
-        Box::new(Expr::Lit(1.0)),
-    )
+    }
 }
 
-/// Replaces every divisor that is a checked pivot by its guard.
-fn guard_divisions(e: &mut Expr, guards: &[(Expr, Expr)]) {
+/// Replaces every division by a checked pivot by its guarded form.
+fn guard_divisions(e: &mut Expr, guards: &[(Expr, u32)]) {
     match e {
         Expr::Input(_) | Expr::Var(_) | Expr::Lit(_) => {}
         Expr::Sum(ts) => ts
@@ -98,7 +139,12 @@ fn guard_divisions(e: &mut Expr, guards: &[(Expr, Expr)]) {
         Expr::Div(a, b) => {
             guard_divisions(a, guards);
             match guards.iter().find(|(v, _)| *v == **b) {
-                Some((_, g)) => **b = g.clone(),
+                Some((_, ok)) => {
+                    let ok = || Box::new(Expr::Var(*ok));
+                    let d = Expr::Select(ok(), b.clone(), Box::new(Expr::Lit(1.0)));
+                    let q = Expr::Div(a.clone(), Box::new(d));
+                    *e = Expr::Select(ok(), Box::new(q), Box::new(Expr::Lit(0.0)));
+                }
                 None => guard_divisions(b, guards),
             }
         }
@@ -116,121 +162,121 @@ fn guard_divisions(e: &mut Expr, guards: &[(Expr, Expr)]) {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{Expr, Input, Test};
+    use super::super::{Input, Kind};
     use super::*;
 
-    fn let_(var: u32) -> Stmt {
-        Stmt::Let {
-            var,
-            value: Expr::Input(Input::Coord(var)),
+    fn let_(var: u32, value: Expr) -> Stmt {
+        Stmt::Let { var, value }
+    }
+
+    fn x(i: u32) -> Expr {
+        Expr::Input(Input::Coord(i))
+    }
+
+    fn pivot(value: Expr, scale: Option<Expr>) -> Stmt {
+        Stmt::RequirePivot {
+            value,
+            scale,
+            code: 1,
         }
     }
 
-    fn pivot(var: u32, code: i32) -> Stmt {
-        Stmt::RequirePivot {
-            value: Expr::Var(var),
-            scale: None,
-            code,
+    fn recip(d: Expr) -> Expr {
+        Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(d))
+    }
+
+    fn function(stmts: Vec<Stmt>, n_vars: u32) -> Function {
+        Function {
+            kind: Kind::Rhs,
+            stmts,
+            n_out: 1,
+            n_vars,
+            pattern: None,
         }
+    }
+
+    fn sel(c: Expr, a: Expr, b: f64) -> Expr {
+        Expr::Select(Box::new(c), Box::new(a), Box::new(Expr::Lit(b)))
     }
 
     #[test]
-    fn checks_move_after_the_last_store_in_their_order() {
-        let store = |slot| Stmt::Store {
+    fn checks_move_after_the_last_store_and_divisions_take_their_guards() {
+        let store = |slot, v| Stmt::Store {
             slot,
-            value: Expr::Var(0),
+            value: Expr::Var(v),
         };
-        let cond = Stmt::RequireCondition {
-            value: Expr::Var(3),
-            test: Test::Positive,
-            scale: None,
-            index: 0,
-        };
-        let mut s = vec![
-            let_(0),
-            pivot(0, 1),
-            let_(1),
-            cond.clone(),
-            let_(2),
-            store(0),
-            pivot(2, 2),
-            store(1),
-            Stmt::RequireFiniteOutputs { code: 2 },
-        ];
-        defer(&mut s);
-        assert_eq!(
-            s,
+        let mut f = function(
             vec![
-                let_(0),
-                let_(1),
-                let_(2),
-                store(0),
-                store(1),
-                pivot(0, 1),
-                cond,
-                pivot(2, 2),
+                let_(0, x(0)),
+                pivot(Expr::Var(0), None),
+                let_(1, recip(Expr::Var(0))),
+                pivot(Expr::Var(1), Some(x(1))),
+                let_(2, recip(Expr::Var(1))),
+                store(0, 2),
+                Stmt::RequireFiniteOutputs { code: 2 },
+            ],
+            3,
+        );
+        defer(&mut f);
+        let guarded = |d: u32, ok: u32| {
+            let q = Expr::Div(
+                Box::new(Expr::Lit(1.0)),
+                Box::new(sel(Expr::Var(ok), Expr::Var(d), 1.0)),
+            );
+            sel(Expr::Var(ok), q, 0.0)
+        };
+        let test1 = Expr::Sum(vec![
+            (false, Expr::Var(1)),
+            (
+                true,
+                Expr::Mul(vec![
+                    Expr::Lit(PIVOT_TOLERANCE),
+                    Expr::Call(Func::Abs, Box::new(x(1))),
+                ]),
+            ),
+        ]);
+        assert_eq!(
+            f.stmts,
+            vec![
+                let_(0, x(0)),
+                let_(3, Expr::Var(0)),
+                let_(1, guarded(0, 3)),
+                let_(4, sel(Expr::Var(3), test1, -1.0)),
+                let_(2, guarded(1, 4)),
+                store(0, 2),
+                pivot(Expr::Var(0), None),
+                pivot(Expr::Var(1), Some(x(1))),
                 Stmt::RequireFiniteOutputs { code: 2 },
             ]
         );
+        assert_eq!(f.n_vars, 5);
     }
 
     #[test]
-    fn a_division_by_a_deferred_pivot_divides_by_its_guard() {
-        let recip = |d: Expr| Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(d));
-        let scaled = Stmt::RequirePivot {
-            value: Expr::Var(1),
-            scale: Some(Expr::Input(Input::Coord(0))),
-            code: 1,
-        };
-        let mut s = vec![
-            let_(0),
-            pivot(0, 1),
-            Stmt::Let {
-                var: 2,
-                value: recip(Expr::Var(0)),
-            },
-            let_(1),
-            scaled.clone(),
-            Stmt::Let {
-                var: 3,
-                value: recip(Expr::Var(1)),
-            },
-        ];
-        defer(&mut s);
-        let one = Box::new(Expr::Lit(1.0));
-        let g0 = Expr::Select(Box::new(Expr::Var(0)), Box::new(Expr::Var(0)), one.clone());
-        let tol = Expr::Mul(vec![
-            Expr::Lit(PIVOT_TOLERANCE),
-            Expr::Call(Func::Abs, Box::new(Expr::Input(Input::Coord(0)))),
-        ]);
-        let g1 = Expr::Select(
-            Box::new(Expr::Sum(vec![(false, Expr::Var(1)), (true, tol)])),
-            Box::new(Expr::Var(1)),
-            one,
-        );
-        assert_eq!(
-            s,
+    fn a_check_of_a_constant_goes_first() {
+        let c = Expr::Input(Input::Const(4));
+        let mut f = function(
             vec![
-                let_(0),
-                Stmt::Let {
-                    var: 2,
-                    value: recip(g0),
-                },
-                let_(1),
-                Stmt::Let {
-                    var: 3,
-                    value: recip(g1),
-                },
-                pivot(0, 1),
-                scaled,
+                let_(0, x(0)),
+                pivot(c.clone(), None),
+                let_(
+                    1,
+                    Expr::Mul(vec![Expr::Var(0), Expr::Input(Input::Const(5))]),
+                ),
+            ],
+            2,
+        );
+        defer(&mut f);
+        assert_eq!(
+            f.stmts,
+            vec![
+                pivot(c, None),
+                let_(0, x(0)),
+                let_(
+                    1,
+                    Expr::Mul(vec![Expr::Var(0), Expr::Input(Input::Const(5))])
+                ),
             ]
         );
-    }
-
-    #[test]
-    fn without_stores_the_checks_go_last() {
-        let mut s = vec![pivot(0, 1), let_(0), pivot(0, 2), let_(1)];
-        defer(&mut s);
-        assert_eq!(s, vec![let_(0), let_(1), pivot(0, 1), pivot(0, 2)]);
     }
 }

@@ -80,7 +80,7 @@ fn rhs_by_articulated(
 fn settle(functions: &mut [Function]) {
     for f in functions {
         if super::schedule::max_live(&f.stmts) > super::schedule::CROWDED {
-            super::checks::defer(&mut f.stmts);
+            super::checks::defer(f);
             super::schedule::by_pressure(&mut f.stmts);
         }
     }

@@ -13,7 +13,8 @@
 //! defines that something reads, minus operands it reads last), the
 //! earliest in the old order among equals. Values do not change (each
 //! statement computes what it did), so neither do the results' bits.
-//! Stores and checks keep their order among themselves.
+//! Stores and checks keep their order among themselves; sin/cos pairs
+//! the lowering made stay side by side where both are ready together.
 
 use std::collections::BTreeSet;
 
@@ -139,9 +140,10 @@ pub(super) fn by_pressure(stmts: &mut Vec<Stmt>) {
     let mut done = vec![false; n];
     let mut order = Vec::with_capacity(n);
     // Two sin/cos statements side by side share the two-lane kernel (the
-    // emitters pair adjacent independent ones): pairs stay pairs, and no
-    // new ones are gathered (gathering sin/cos statements lengthened the
-    // dependent chain of double_pendulum's rhs, 36 → 43 ns).
+    // emitters pair adjacent independent ones): one the lowering paired
+    // takes its partner along when the partner is ready too. Nothing else
+    // gathers them (gathering sin/cos statements lengthened the dependent
+    // chain of double_pendulum's rhs, 36 → 43 ns), though two may meet.
     let mut pair_of = vec![usize::MAX; n];
     let mut k = 0;
     while k + 1 < n {
