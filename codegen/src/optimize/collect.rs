@@ -17,28 +17,13 @@ use crate::expr::{Arena, ExprId, Node};
 
 /// Rewrites every sum reachable from `roots`; returns the new roots.
 pub(super) fn collect_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
-    let mut done: HashMap<ExprId, ExprId> = HashMap::new();
-    for n in a.reachable(roots) {
-        let get = |x: &ExprId| done[x];
-        let new = match a.node(n).clone() {
-            Node::Add(xs) => {
-                let v: Vec<ExprId> = xs.iter().map(get).collect();
-                collect_one(a, &v)
-            }
-            Node::Mul(xs) => {
-                let v: Vec<ExprId> = xs.iter().map(get).collect();
-                a.mul(&v)
-            }
-            Node::Pow(b, x) => a.pow(get(&b), get(&x)),
-            Node::Func(f, x) => a.func(f, get(&x)),
-            Node::Atan2(y, x) => a.atan2(get(&y), get(&x)),
-            Node::Select(c, x, y) => a.select(get(&c), get(&x), get(&y)),
-            Node::Group(x) => a.group(get(&x)),
-            _ => n,
+    super::rewrite::bottom_up(a, roots, |a, n, done| {
+        let Node::Add(xs) = a.node(n).clone() else {
+            return None;
         };
-        done.insert(n, new);
-    }
-    roots.iter().map(|r| done[r]).collect()
+        let v: Vec<ExprId> = xs.iter().map(|x| done[x]).collect();
+        Some(collect_one(a, &v))
+    })
 }
 
 /// A term as its parameter-only factors (numbers included) and the rest.

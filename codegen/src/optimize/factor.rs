@@ -21,17 +21,12 @@ fn gcd(a: i64, b: i64) -> i64 {
 
 /// Rewrites every sum reachable from `roots`; returns the new roots.
 pub(super) fn factor_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
-    let mut done: HashMap<ExprId, ExprId> = HashMap::new();
-    for n in a.reachable(roots) {
+    super::rewrite::bottom_up(a, roots, |a, n, done| {
         let get = |x: &ExprId| done[x];
-        let new = match a.node(n).clone() {
+        match a.node(n).clone() {
             Node::Add(xs) => {
                 let v: Vec<ExprId> = xs.iter().map(get).collect();
-                factor_one(a, &v)
-            }
-            Node::Mul(xs) => {
-                let v: Vec<ExprId> = xs.iter().map(get).collect();
-                a.mul(&v)
+                Some(factor_one(a, &v))
             }
             Node::Pow(b, x) => {
                 // A sum of quotients factored into a product is not raised
@@ -41,20 +36,15 @@ pub(super) fn factor_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
                 let (b2, x2) = (get(&b), get(&x));
                 let beyond_one = a.as_num(x2).is_some_and(|e| e.to_f64().abs() > 1.0);
                 if beyond_one && matches!(a.node(b2), Node::Mul(_)) && has_quotient(a, b) {
-                    a.pow(b, x2)
+                    Some(a.pow(b, x2))
                 } else {
-                    a.pow(b2, x2)
+                    Some(a.pow(b2, x2))
                 }
             }
-            Node::Func(f, x) => a.func(f, get(&x)),
-            Node::Atan2(y, x) => a.atan2(get(&y), get(&x)),
-            Node::Select(c, x, y) => a.select(get(&c), get(&x), get(&y)),
-            Node::Group(x) => regroup(a, get(&x)),
-            _ => n,
-        };
-        done.insert(n, new);
-    }
-    roots.iter().map(|r| done[r]).collect()
+            Node::Group(x) => Some(regroup(a, get(&x))),
+            _ => None,
+        }
+    })
 }
 
 /// Whether `e` is a sum with a term that divides (a negative power).

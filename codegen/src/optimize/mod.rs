@@ -22,6 +22,7 @@ mod count;
 mod factor;
 mod jacobian;
 mod lower;
+mod rewrite;
 mod schedule;
 mod solve;
 pub mod tape;
