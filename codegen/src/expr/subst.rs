@@ -6,31 +6,54 @@ use super::{Arena, ExprId, Node, Symbol};
 
 impl Arena {
     /// `e` with symbols replaced by expressions, rebuilt through the
-    /// canonical constructors (iteratively, in id order).
+    /// canonical constructors.
     pub fn substitute(&mut self, e: ExprId, map: &HashMap<Symbol, ExprId>) -> ExprId {
+        self.rewrite(&[e], |a, n, _| match a.node(n) {
+            Node::Sym(s) => Some(map.get(s).copied().unwrap_or(n)),
+            _ => None,
+        })[0]
+    }
+
+    /// The DAG under `roots` rebuilt bottom up (iteratively, in id order,
+    /// each node once, from its operands' new ids), and the new roots.
+    /// `hook(arena, node, done)` rebuilds the nodes a rewrite changes (their
+    /// operands' new ids are in `done`); for the others it answers `None`
+    /// and the node is rebuilt through the canonical constructors.
+    pub fn rewrite(
+        &mut self,
+        roots: &[ExprId],
+        mut hook: impl FnMut(&mut Arena, ExprId, &HashMap<ExprId, ExprId>) -> Option<ExprId>,
+    ) -> Vec<ExprId> {
         let mut done: HashMap<ExprId, ExprId> = HashMap::new();
-        for n in self.reachable(&[e]) {
-            let get = |x: &ExprId| done[x];
-            let new = match self.node(n).clone() {
-                Node::Sym(s) => map.get(&s).copied().unwrap_or(n),
-                Node::Rat(_) | Node::Float(_) | Node::Undefined => n,
-                Node::Add(xs) => {
-                    let v: Vec<ExprId> = xs.iter().map(get).collect();
-                    self.add(&v)
-                }
-                Node::Mul(xs) => {
-                    let v: Vec<ExprId> = xs.iter().map(get).collect();
-                    self.mul(&v)
-                }
-                Node::Pow(b, x) => self.pow(get(&b), get(&x)),
-                Node::Func(f, a) => self.func(f, get(&a)),
-                Node::Atan2(y, x) => self.atan2(get(&y), get(&x)),
-                Node::Select(c, a, b) => self.select(get(&c), get(&a), get(&b)),
-                Node::Group(x) => self.group(get(&x)),
+        for n in self.reachable(roots) {
+            let new = match hook(self, n, &done) {
+                Some(x) => x,
+                None => self.rebuild(n, &done),
             };
             done.insert(n, new);
         }
-        done[&e]
+        roots.iter().map(|r| done[r]).collect()
+    }
+
+    /// Node `n` with its operands replaced by their new ids.
+    fn rebuild(&mut self, n: ExprId, done: &HashMap<ExprId, ExprId>) -> ExprId {
+        let get = |x: &ExprId| done[x];
+        match self.node(n).clone() {
+            Node::Sym(_) | Node::Rat(_) | Node::Float(_) | Node::Undefined => n,
+            Node::Add(xs) => {
+                let v: Vec<ExprId> = xs.iter().map(get).collect();
+                self.add(&v)
+            }
+            Node::Mul(xs) => {
+                let v: Vec<ExprId> = xs.iter().map(get).collect();
+                self.mul(&v)
+            }
+            Node::Pow(b, x) => self.pow(get(&b), get(&x)),
+            Node::Func(f, a) => self.func(f, get(&a)),
+            Node::Atan2(y, x) => self.atan2(get(&y), get(&x)),
+            Node::Select(c, a, b) => self.select(get(&c), get(&a), get(&b)),
+            Node::Group(x) => self.group(get(&x)),
+        }
     }
 }
 

@@ -228,14 +228,7 @@ pub(super) fn drop_unused(stmts: &mut Vec<Stmt>) {
             keep[i] = false;
             continue;
         }
-        for e in s.exprs() {
-            e.any(|x| {
-                if let Expr::Var(v) = x {
-                    used.insert(*v);
-                }
-                false
-            });
-        }
+        used.extend(s.vars_read());
     }
     let mut k = keep.into_iter();
     stmts.retain(|_| k.next().expect("one flag per statement"));

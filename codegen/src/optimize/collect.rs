@@ -17,7 +17,7 @@ use crate::expr::{Arena, ExprId, Node};
 
 /// Rewrites every sum reachable from `roots`; returns the new roots.
 pub(super) fn collect_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
-    super::rewrite::bottom_up(a, roots, |a, n, done| {
+    a.rewrite(roots, |a, n, done| {
         let Node::Add(xs) = a.node(n).clone() else {
             return None;
         };

@@ -21,7 +21,7 @@ fn gcd(a: i64, b: i64) -> i64 {
 
 /// Rewrites every sum reachable from `roots`; returns the new roots.
 pub(super) fn factor_sums(a: &mut Arena, roots: &[ExprId]) -> Vec<ExprId> {
-    super::rewrite::bottom_up(a, roots, |a, n, done| {
+    a.rewrite(roots, |a, n, done| {
         let get = |x: &ExprId| done[x];
         match a.node(n).clone() {
             Node::Add(xs) => {

@@ -22,7 +22,6 @@ mod count;
 mod factor;
 mod jacobian;
 mod lower;
-mod rewrite;
 mod schedule;
 mod solve;
 pub mod tape;
@@ -457,6 +456,22 @@ impl Stmt {
             Stmt::RequireFiniteOutputs { .. } => (None, None),
         };
         a.into_iter().chain(b)
+    }
+
+    /// The temporaries the statement reads, sorted, each once.
+    pub fn vars_read(&self) -> Vec<u32> {
+        let mut out = Vec::new();
+        for e in self.exprs() {
+            e.any(|x| {
+                if let Expr::Var(v) = x {
+                    out.push(*v);
+                }
+                false
+            });
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 }
 

@@ -18,7 +18,7 @@
 
 use std::collections::BTreeSet;
 
-use super::{Expr, Stmt};
+use super::Stmt;
 
 /// Past this many values live at once a function is worth reordering (and
 /// its checks worth moving, `checks.rs`). The zoo's functions keep at most
@@ -29,7 +29,7 @@ pub(super) const CROWDED: usize = 64;
 
 /// The most values live at once in the statements' order.
 pub(super) fn max_live(stmts: &[Stmt]) -> usize {
-    let u: Vec<Vec<u32>> = stmts.iter().map(uses).collect();
+    let u: Vec<Vec<u32>> = stmts.iter().map(Stmt::vars_read).collect();
     let mut last = std::collections::HashMap::new();
     for (i, us) in u.iter().enumerate() {
         for &v in us {
@@ -54,22 +54,6 @@ fn defs(s: &Stmt) -> Vec<u32> {
     }
 }
 
-/// The variables a statement reads, each once.
-fn uses(s: &Stmt) -> Vec<u32> {
-    let mut out = Vec::new();
-    for e in s.exprs() {
-        e.any(|x| {
-            if let Expr::Var(v) = x {
-                out.push(*v);
-            }
-            false
-        });
-    }
-    out.sort_unstable();
-    out.dedup();
-    out
-}
-
 fn is_pure(s: &Stmt) -> bool {
     matches!(s, Stmt::Let { .. } | Stmt::SinCos { .. })
 }
@@ -81,7 +65,7 @@ pub(super) fn by_pressure(stmts: &mut Vec<Stmt>) {
         return;
     }
     let d: Vec<Vec<u32>> = stmts.iter().map(defs).collect();
-    let u: Vec<Vec<u32>> = stmts.iter().map(uses).collect();
+    let u: Vec<Vec<u32>> = stmts.iter().map(Stmt::vars_read).collect();
     let n_vars = d
         .iter()
         .chain(&u)
@@ -209,7 +193,7 @@ pub(super) fn by_pressure(stmts: &mut Vec<Stmt>) {
 
 #[cfg(test)]
 mod tests {
-    use super::super::Input;
+    use super::super::{Expr, Input};
     use super::*;
 
     fn let_(var: u32, value: Expr) -> Stmt {
@@ -364,7 +348,7 @@ mod tests {
             // Every read after its definition.
             let mut defined = std::collections::HashSet::new();
             for s in &new {
-                for v in uses(s) {
+                for v in s.vars_read() {
                     proptest::prop_assert!(defined.contains(&v), "t{} read before it is defined", v);
                 }
                 defined.extend(defs(s));
@@ -385,9 +369,9 @@ mod tests {
             let mut k = 0;
             while k + 1 < old.len() {
                 if let (Stmt::SinCos { .. }, Stmt::SinCos { .. }) = (&old[k], &old[k + 1])
-                    && !uses(&old[k + 1]).iter().any(|v| defs(&old[k]).contains(v))
+                    && !old[k + 1].vars_read().iter().any(|v| defs(&old[k]).contains(v))
                 {
-                    if uses(&old[k]).is_empty() && uses(&old[k + 1]).is_empty() {
+                    if old[k].vars_read().is_empty() && old[k + 1].vars_read().is_empty() {
                         proptest::prop_assert_eq!(pos[k].abs_diff(pos[k + 1]), 1);
                     }
                     k += 2;
