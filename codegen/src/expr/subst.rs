@@ -72,50 +72,38 @@ impl Arena {
     /// is parameter-only and stays in prepare. Only plain numbers are left
     /// as they are.
     pub fn guard_branch(&mut self, cond: ExprId, e: ExprId, when_positive: bool) -> ExprId {
-        let mut done: HashMap<ExprId, ExprId> = HashMap::new();
         let one = self.one();
         let zero = self.zero();
-        for n in self.reachable(&[e]) {
+        let guard = |a: &mut Arena, x: ExprId, safe: ExprId| -> ExprId {
+            if a.as_num(x).is_some() {
+                x
+            } else if when_positive {
+                a.select(cond, x, safe)
+            } else {
+                a.select(cond, safe, x)
+            }
+        };
+        self.rewrite(&[e], |a, n, done| {
             let get = |x: &ExprId| done[x];
-            let guard = |a: &mut Arena, x: ExprId, safe: ExprId| -> ExprId {
-                if a.as_num(x).is_some() {
-                    x
-                } else if when_positive {
-                    a.select(cond, x, safe)
-                } else {
-                    a.select(cond, safe, x)
-                }
-            };
-            let new = match self.node(n).clone() {
-                Node::Sym(_) | Node::Rat(_) | Node::Float(_) | Node::Undefined => n,
-                Node::Add(xs) => {
-                    let v: Vec<ExprId> = xs.iter().map(get).collect();
-                    self.add(&v)
-                }
-                Node::Mul(xs) => {
-                    let v: Vec<ExprId> = xs.iter().map(get).collect();
-                    self.mul(&v)
-                }
+            match a.node(n).clone() {
                 Node::Pow(b, x) => {
                     let (b2, x2) = (get(&b), get(&x));
-                    match self.as_num(x2) {
+                    Some(match a.as_num(x2) {
                         // Positive integer powers are total.
-                        Some(k) if !k.is_negative() && k.to_f64().fract() == 0.0 => {
-                            self.pow(b2, x2)
-                        }
+                        Some(k) if !k.is_negative() && k.to_f64().fract() == 0.0 => a.pow(b2, x2),
                         Some(_) => {
-                            let g = guard(self, b2, one);
-                            self.pow(g, x2)
+                            let g = guard(a, b2, one);
+                            a.pow(g, x2)
                         }
                         None => {
-                            let gb = guard(self, b2, one);
-                            let gx = guard(self, x2, zero);
-                            self.pow(gb, gx)
+                            let gb = guard(a, b2, one);
+                            let gx = guard(a, x2, zero);
+                            a.pow(gb, gx)
                         }
-                    }
+                    })
                 }
-                Node::Func(f, a) => {
-                    let a2 = get(&a);
+                Node::Func(f, x) => {
+                    let x2 = get(&x);
                     let safe = match f {
                         super::Func::Ln => Some(one),
                         super::Func::Exp
@@ -126,20 +114,16 @@ impl Arena {
                         | super::Func::Acos => Some(zero),
                         _ => None,
                     };
-                    match safe {
+                    Some(match safe {
                         Some(s) => {
-                            let g = guard(self, a2, s);
-                            self.func(f, g)
+                            let g = guard(a, x2, s);
+                            a.func(f, g)
                         }
-                        None => self.func(f, a2),
-                    }
+                        None => a.func(f, x2),
+                    })
                 }
-                Node::Atan2(y, x) => self.atan2(get(&y), get(&x)),
-                Node::Select(c, a, b) => self.select(get(&c), get(&a), get(&b)),
-                Node::Group(x) => self.group(get(&x)),
-            };
-            done.insert(n, new);
-        }
-        done[&e]
+                _ => None,
+            }
+        })[0]
     }
 }
