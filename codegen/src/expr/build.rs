@@ -174,6 +174,7 @@ impl Arena {
             }
         }
         self.collect_pythagorean(&mut order, &mut coeffs, &mut constant);
+        self.merge_fixed_angles(&mut order, &mut coeffs);
         order.sort_unstable();
         let mut out = Vec::with_capacity(order.len() + 1);
         for rest in order {
@@ -198,6 +199,82 @@ impl Arena {
             0 => self.zero(),
             1 => out[0],
             _ => self.intern(Node::Add(out.into_boxed_slice())),
+        }
+    }
+
+    /// `c·atan2(y₁, x₁) + c·atan2(y₂, x₂) → c·atan2(y₁x₂ + x₁y₂, x₁x₂ − y₁y₂)`
+    /// for parameter-only angles, behind the choice x₁ > 0 and x₂ > 0 (each
+    /// angle then lies in (−π/2, π/2), so their sum is the combined angle,
+    /// with no whole turn lost); the two calls otherwise. Why: a pathway's
+    /// wrap angle is such a sum (acos of each tangent point's distance), and
+    /// atan2 is the dearest call in `prepare`: one fewer per pair.
+    fn merge_fixed_angles(&mut self, order: &mut Vec<ExprId>, coeffs: &mut HashMap<ExprId, Num>) {
+        let angle = |a: &Arena, r: ExprId| -> Option<(ExprId, ExprId)> {
+            match a.node(r) {
+                Node::Atan2(y, x) if a.is_parameter_only(r) && !a.is_constant(r) => Some((*y, *x)),
+                _ => None,
+            }
+        };
+        if order.iter().filter(|&&r| angle(self, r).is_some()).count() < 2 {
+            return;
+        }
+        let mut k = 0;
+        while k < order.len() {
+            let (r1, c1) = (order[k], coeffs[&order[k]]);
+            let Some((y1, x1)) = angle(self, r1).filter(|_| !c1.is_zero()) else {
+                k += 1;
+                continue;
+            };
+            let partner = (k + 1..order.len()).find(|&j| {
+                let r2 = order[j];
+                angle(self, r2).is_some() && coeffs[&r2] == c1
+            });
+            let Some(j) = partner else {
+                k += 1;
+                continue;
+            };
+            let r2 = order[j];
+            let (y2, x2) = angle(self, r2).expect("an angle");
+            let (y1x2, x1y2, x1x2, y1y2) = (
+                self.mul2(y1, x2),
+                self.mul2(x1, y2),
+                self.mul2(x1, x2),
+                self.mul2(y1, y2),
+            );
+            let y = self.add2(y1x2, x1y2);
+            let x = self.sub(x1x2, y1y2);
+            let merged = self.atan2(y, x);
+            let cond = if x1 == x2 {
+                x1
+            } else {
+                let m1 = self.int(-1);
+                self.select(x1, x2, m1)
+            };
+            // The two calls as one sum, interned as `add` would build it
+            // (two terms without coefficients, in id order), not through
+            // `add`, which would merge them again.
+            let pair: Box<[ExprId]> = if r1 < r2 {
+                [r1, r2].into()
+            } else {
+                [r2, r1].into()
+            };
+            let both = self.intern(Node::Add(pair));
+            let term = self.select(cond, merged, both);
+            if term == both {
+                // x₁ or x₂ is a number ≤ 0: the pair stays as it is.
+                k += 1;
+                continue;
+            }
+            coeffs.insert(r1, Num::Rat(Rational::ZERO));
+            coeffs.insert(r2, Num::Rat(Rational::ZERO));
+            match coeffs.get_mut(&term) {
+                Some(acc) => *acc = acc.plus(c1),
+                None => {
+                    coeffs.insert(term, c1);
+                    order.push(term);
+                }
+            }
+            k += 1;
         }
     }
 
@@ -751,6 +828,17 @@ impl Arena {
         if let Some(c) = self.as_num(cond) {
             return if c.to_f64() > 0.0 { then } else { otherwise };
         }
+        // A choice on the same condition inside a branch is already made.
+        if let Node::Select(c2, a, _) = *self.node(then)
+            && c2 == cond
+        {
+            return self.select(cond, a, otherwise);
+        }
+        if let Node::Select(c2, _, b) = *self.node(otherwise)
+            && c2 == cond
+        {
+            return self.select(cond, then, b);
+        }
         self.intern(Node::Select(cond, then, otherwise))
     }
 }
@@ -998,5 +1086,82 @@ mod tests {
                 assert!((got - want).abs() < 1e-12, "t = {x}: {got} vs {want}");
             }
         }
+    }
+
+    #[test]
+    fn two_parameter_only_angles_sum_through_one_atan2_where_both_lie_right_of_the_axis() {
+        let mut a = Arena::new();
+        let y1 = a.new_param("y1");
+        let y2 = a.new_param("y2");
+        let r = a.new_param("r");
+        let x2 = a.new_param("x2");
+        let q = a.new_coord("q");
+        let three = a.int(3);
+        // 3·atan2(y1, r) + 3·atan2(y2, r) + q: one atan2 behind r > 0.
+        let t1 = a.atan2(y1, r);
+        let t2 = a.atan2(y2, r);
+        let (u1, u2) = (a.mul2(three, t1), a.mul2(three, t2));
+        let same_x = a.add(&[u1, q, u2]);
+        // atan2(y1, r) − atan2(y2, x2): coefficients differ, left alone;
+        // atan2(y1, r) + atan2(y2, x2): behind r > 0 and x2 > 0.
+        let t3 = a.atan2(y2, x2);
+        let differ = a.sub(t1, t3);
+        let two_x = a.add2(t1, t3);
+        let calls = |a: &Arena, e: ExprId| {
+            a.reachable(&[e])
+                .into_iter()
+                .filter(|&n| matches!(a.node(n), Node::Atan2(..)))
+                .count()
+        };
+        assert!(matches!(a.node(differ), Node::Add(xs) if xs.len() == 2));
+        assert_eq!(calls(&a, differ), 2);
+        // The merged angle and, for the other case, the two calls.
+        assert_eq!(calls(&a, same_x), 3);
+        assert!(matches!(a.node(two_x), Node::Select(..)));
+        // Adding the fallback again builds no deeper choice.
+        let again = a.add2(two_x, q);
+        let again = a.sub(again, q);
+        assert_eq!(again, two_x);
+        let mut worst: f64 = 0.0;
+        for i in 0..400 {
+            let f = f64::from(i);
+            let (y1v, y2v) = (7.0 * (0.37 * f).sin(), -5.0 * (0.61 * f).cos());
+            let rv = if i % 5 == 0 {
+                -0.4 - 0.01 * f
+            } else {
+                1e-3 + 0.02 * f
+            };
+            let x2v = if i % 7 == 0 {
+                0.0
+            } else {
+                3.0 * (0.29 * f).sin()
+            };
+            let qv = 0.1 * f - 20.0;
+            let (p, qs) = ([y1v, y2v, rv, x2v], [qv]);
+            let inputs = crate::expr::Inputs {
+                params: &p,
+                q: &qs,
+                ..Default::default()
+            };
+            let got = crate::expr::Evaluator::new(&a, &[same_x, two_x]).eval(&inputs);
+            let want = [
+                3.0 * y1v.atan2(rv) + qv + 3.0 * y2v.atan2(rv),
+                y1v.atan2(rv) + y2v.atan2(x2v),
+            ];
+            for (g, w) in got.iter().zip(want) {
+                worst = worst.max((g - w).abs() / w.abs().max(1.0));
+            }
+        }
+        assert!(worst < 1e-14, "worst {worst}");
+    }
+
+    #[test]
+    fn a_choice_inside_a_branch_of_the_same_choice_is_already_made() {
+        let mut a = Arena::new();
+        let c = a.new_param("c");
+        let (x, y, z) = (a.new_param("x"), a.new_param("y"), a.new_param("z"));
+        let inner = a.select(c, x, y);
+        assert_eq!(a.select(c, z, inner), a.select(c, z, y));
+        assert_eq!(a.select(c, inner, z), a.select(c, x, z));
     }
 }
