@@ -1067,3 +1067,35 @@ int main(void) {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn a_constant_and_its_negation_share_one_entry_of_c() {
+    // The sign of a parameter-only factor goes to its term: c·x and −c·x
+    // read one entry of c. Before, the double pendulum's prepare filled 37
+    // entries, among them p₃ and −p₃, p₁/2 and −p₁/2.
+    for name in ["double_pendulum", "rigid_body_3d", "sphere_muscle"] {
+        let src = std::fs::read_to_string(support::model_path(name)).unwrap();
+        let program = Program::build(&sinew_codegen::parse_model(&src, "m.rs").unwrap());
+        let prepare = program
+            .functions
+            .iter()
+            .find(|f| f.kind == Kind::Prepare)
+            .unwrap();
+        let values: Vec<&sinew_codegen::optimize::Expr> = prepare
+            .stmts
+            .iter()
+            .filter_map(|s| match s {
+                Stmt::Store { value, .. } => Some(value),
+                _ => None,
+            })
+            .collect();
+        for v in &values {
+            if let sinew_codegen::optimize::Expr::Neg(inner) = v {
+                assert!(
+                    !values.iter().any(|w| *w == &**inner),
+                    "{name}: both {inner:?} and its negation are in c"
+                );
+            }
+        }
+    }
+}

@@ -16,7 +16,7 @@ impl SphereMuscle {
     pub const NZ: usize = 0;
     pub const NU: usize = 0;
     pub const NP: usize = 10;
-    pub const NC: usize = 23;
+    pub const NC: usize = 19;
     pub const NY: usize = 1;
     pub const PARAMETERS: [&'static str; 10] = [
         "R",
@@ -65,8 +65,8 @@ impl SphereMuscle {
     pub const RESIDUAL_JACOBIAN_XDOT_COLS: [usize; 4] = [0, 1, 2, 3];
     /// The parameter-only constants; compute once per parameter set.
     #[inline]
-    pub fn prepare(p: &[f64; 10]) -> [f64; 23] {
-        let mut c: [f64; 23] = [0.0; 23];
+    pub fn prepare(p: &[f64; 10]) -> [f64; 19] {
+        let mut c: [f64; 19] = [0.0; 19];
         let t0 = p[0] * p[0];
         let t1 = 1.0 / (p[0] * p[0]);
         let t2 = p[0]
@@ -76,32 +76,28 @@ impl SphereMuscle {
                 .acos();
         c[0] = p[1] * t0;
         c[1] = p[0];
-        c[2] = -p[4];
-        c[3] = -p[5];
-        c[4] = -p[6];
-        c[5] = -p[7];
-        c[6] = -p[8];
-        c[7] = -p[9];
+        c[2] = p[4];
+        c[3] = p[5];
+        c[4] = p[6];
+        c[5] = p[7];
+        c[6] = p[8];
+        c[7] = p[9];
         c[8] = t2 - p[3];
         c[9] = p[0] * p[1];
-        c[10] = -p[2];
-        c[11] = -(2.0 * p[0] * p[1]);
+        c[10] = p[2];
+        c[11] = 2.0 * p[0] * p[1];
         c[12] = t1 / p[1];
         c[13] = 0.5 * p[2];
         c[14] = t0;
         c[15] = 0.5 * p[1];
         c[16] = t2;
         c[17] = 2.0 * p[0];
-        c[18] = -(2.0 * p[0]);
-        c[19] = 2.0 * p[1] * t0;
-        c[20] = -(p[0] * p[1]);
-        c[21] = 2.0 * p[0] * p[1];
-        c[22] = -(2.0 * p[1] * t0);
+        c[18] = 2.0 * p[1] * t0;
         c
     }
     /// M(q), row-major.
     #[inline]
-    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 23]) -> Result<[f64; 4], ::sinew::Error> {
+    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 19]) -> Result<[f64; 4], ::sinew::Error> {
         let mut m: [f64; 4] = [0.0; 4];
         let t0 = q[0].sin();
         m[0] = c[0];
@@ -118,21 +114,21 @@ impl SphereMuscle {
     pub fn forcing(
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 23],
+        c: &[f64; 19],
     ) -> Result<[f64; 2], ::sinew::Error> {
         let mut f: [f64; 2] = [0.0; 2];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
-        let t7 = c[2] + t4;
-        let t8 = c[3] + t5;
-        let t9 = c[4] + t6;
+        let t7 = t4 - c[2];
+        let t8 = t5 - c[3];
+        let t9 = t6 - c[4];
         let t10 = t7 * t7 + t8 * t8 + t9 * t9;
         let t11 = t10.sqrt();
-        let t12 = c[5] + t4;
-        let t13 = c[6] + t5;
-        let t14 = c[7] + t6;
+        let t12 = t4 - c[5];
+        let t13 = t5 - c[6];
+        let t14 = t6 - c[7];
         let t15 = t12 * t12 + t13 * t13 + t14 * t14;
         let t16 = t15.sqrt();
         let t17 = 1.0 / t16;
@@ -140,13 +136,13 @@ impl SphereMuscle {
         let t19 = c[8] + t11 + t16;
         f[0] = c[1]
             * (c[9] * t0 * t1 * (x[3] * x[3])
-                + c[10] * t19
+                - c[10] * t19
                     * (t17 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14)
                         + t18 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
-        f[1] = c[1] * t0
+        f[1] = -(c[1] * t0
             * (c[11] * t1 * x[2] * x[3]
                 + c[10] * t19
-                    * (t17 * (t3 * t13 - t2 * t12) + t18 * (t3 * t8 - t2 * t7)));
+                    * (t17 * (t3 * t13 - t2 * t12) + t18 * (t3 * t8 - t2 * t7))));
         if !f.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
@@ -158,21 +154,21 @@ impl SphereMuscle {
         _t: f64,
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 23],
+        c: &[f64; 19],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut xdot: [f64; 4] = [0.0; 4];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
-        let t7 = c[2] + t4;
-        let t8 = c[3] + t5;
-        let t9 = c[4] + t6;
+        let t7 = t4 - c[2];
+        let t8 = t5 - c[3];
+        let t9 = t6 - c[4];
         let t10 = t7 * t7 + t8 * t8 + t9 * t9;
         let t11 = t10.sqrt();
-        let t12 = c[5] + t4;
-        let t13 = c[6] + t5;
-        let t14 = c[7] + t6;
+        let t12 = t4 - c[5];
+        let t13 = t5 - c[6];
+        let t14 = t6 - c[7];
         let t15 = t12 * t12 + t13 * t13 + t14 * t14;
         let t16 = t15.sqrt();
         let t17 = c[0] * (t0 * t0);
@@ -181,13 +177,13 @@ impl SphereMuscle {
         let t20 = c[8] + t11 + t16;
         let t21 = c[1]
             * (c[9] * t0 * t1 * (x[3] * x[3])
-                + c[10] * t20
+                - c[10] * t20
                     * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14)
                         + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
-        let t22 = c[1] * t0
+        let t22 = -(c[1] * t0
             * (c[11] * t1 * x[2] * x[3]
                 + c[10] * t20
-                    * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
+                    * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7))));
         if c[0] <= 0.0 || c[0].is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
         }
@@ -208,18 +204,18 @@ impl SphereMuscle {
     }
     /// T + V.
     #[inline]
-    pub fn energy(x: &[f64; 4], c: &[f64; 23]) -> Result<f64, ::sinew::Error> {
+    pub fn energy(x: &[f64; 4], c: &[f64; 19]) -> Result<f64, ::sinew::Error> {
         let mut energy: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
-        let t7 = c[2] + t4;
-        let t8 = c[3] + t5;
-        let t9 = c[4] + t6;
-        let t10 = c[5] + t4;
-        let t11 = c[6] + t5;
-        let t12 = c[7] + t6;
+        let t7 = t4 - c[2];
+        let t8 = t5 - c[3];
+        let t9 = t6 - c[4];
+        let t10 = t4 - c[5];
+        let t11 = t5 - c[6];
+        let t12 = t6 - c[7];
         let t13 = c[8] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
         energy[0] = c[13] * (t13 * t13)
@@ -234,19 +230,19 @@ impl SphereMuscle {
     pub fn outputs(
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 23],
+        c: &[f64; 19],
     ) -> Result<[f64; 1], ::sinew::Error> {
         let mut y: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
-        let t7 = c[2] + t4;
-        let t8 = c[3] + t5;
-        let t9 = c[4] + t6;
-        let t10 = c[5] + t4;
-        let t11 = c[6] + t5;
-        let t12 = c[7] + t6;
+        let t7 = t4 - c[2];
+        let t8 = t5 - c[3];
+        let t9 = t6 - c[4];
+        let t10 = t4 - c[5];
+        let t11 = t5 - c[6];
+        let t12 = t6 - c[7];
         y[0] = c[16] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
         if !y.iter().all(|v| v.is_finite()) {
@@ -260,7 +256,7 @@ impl SphereMuscle {
         _t: f64,
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 23],
+        c: &[f64; 19],
     ) -> Result<[f64; 16], ::sinew::Error> {
         let mut j: [f64; 16] = [0.0; 16];
         let [(t0, t1)] = Self::sincos([x[0]]);
@@ -269,28 +265,28 @@ impl SphereMuscle {
         let t5 = c[1] * t0 * t4;
         let t6 = c[1] * t0 * t3;
         let t7 = c[1] * t1;
-        let t8 = c[2] + t5;
-        let t9 = c[3] + t6;
-        let t10 = c[4] + t7;
+        let t8 = t5 - c[2];
+        let t9 = t6 - c[3];
+        let t10 = t7 - c[4];
         let t11 = t8 * t8 + t9 * t9 + t10 * t10;
         let t12 = t11.sqrt();
-        let t13 = c[5] + t5;
-        let t14 = c[6] + t6;
-        let t15 = c[7] + t7;
+        let t13 = t5 - c[5];
+        let t14 = t6 - c[6];
+        let t15 = t7 - c[7];
         let t16 = t13 * t13 + t14 * t14 + t15 * t15;
         let t17 = t16.sqrt();
         let t18 = t0 * t0;
         let t19 = c[0] * t18;
         let t20 = x[3] * x[3];
-        let t21 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 + c[18] * t0 * t15;
+        let t21 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 - c[17] * t0 * t15;
         let t22 = 1.0 / t17;
-        let t23 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 + c[18] * t0 * t10;
+        let t23 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 - c[17] * t0 * t10;
         let t24 = 1.0 / t12;
         let t25 = 0.5 * t23 * t24 + 0.5 * t21 * t22;
-        let t26 = c[18] * t0 * t3 * t13 + c[17] * t0 * t4 * t14;
-        let t27 = c[18] * t0 * t3 * t8 + c[17] * t0 * t4 * t9;
+        let t26 = c[17] * t0 * t4 * t14 - c[17] * t0 * t3 * t13;
+        let t27 = c[17] * t0 * t4 * t9 - c[17] * t0 * t3 * t8;
         let t28 = 0.5 * t24 * t27 + 0.5 * t22 * t26;
-        let t29 = c[19] * t0 * t1 * x[3];
+        let t29 = c[18] * t0 * t1 * x[3];
         let t30 = c[8] + t12 + t17;
         let t31 = t4 * t13 + t3 * t14;
         let t32 = t1 * t31 - t0 * t15;
@@ -300,34 +296,33 @@ impl SphereMuscle {
         let t37 = t4 * t14 - t3 * t13;
         let t38 = t4 * t9 - t3 * t8;
         let t39 = t22 * t37 + t24 * t38;
-        let t40 = c[11] * t1 * x[2] * x[3] + c[10] * t30 * t39;
+        let t40 = -(c[11] * t1 * x[2] * x[3] + c[10] * t30 * t39);
         let t41 = c[1] * t0 * t40;
         let t42 = 1.0 / (t11 * t12);
         let t43 = 1.0 / (t16 * t17);
         let t44 = c[1]
-            * (c[10] * t25 * t35
-                + c[10] * t30
+            * (c[9] * (t1 * t1) * t20 - c[10] * t25 * t35
+                - c[10] * t30
                     * (t24 * (c[1] - t0 * t33 - t1 * t10) - 0.5 * t23 * t34 * t42
                         + t22 * (c[1] - t0 * t31 - t1 * t15) - 0.5 * t21 * t32 * t43)
-                + c[9] * (t1 * t1) * t20 + c[20] * t18 * t20);
-        let t45 = c[1]
+                - c[9] * t18 * t20);
+        let t45 = -(c[1]
             * (c[10] * t28 * t35
                 + c[10] * t30
                     * (t1 * t24 * t38 - 0.5 * t27 * t34 * t42 + t1 * t22 * t37
-                        - 0.5 * t26 * t32 * t43));
+                        - 0.5 * t26 * t32 * t43)));
         let t46 = c[1] * t1 * t40
             + c[1] * t0
-                * (c[10] * t25 * t39
-                    + c[10] * t30 * (-(0.5 * t23 * t38 * t42) - 0.5 * t21 * t37 * t43)
-                    + c[21] * t0 * x[2] * x[3]);
-        let t47 = c[1] * t0
+                * (c[10] * t30 * (0.5 * t23 * t38 * t42 + 0.5 * t21 * t37 * t43)
+                    - c[10] * t25 * t39 + c[11] * t0 * x[2] * x[3]);
+        let t47 = -(c[1] * t0
             * (c[10] * t28 * t39
                 + c[10] * t30
                     * (t24 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t27 * t38 * t42
-                        + t22 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t26 * t37 * t43));
-        let t48 = c[22] * t0 * t1 * x[3];
-        let t49 = c[22] * t0 * t1 * x[2];
-        let t50 = c[19] * t0 * t1;
+                        + t22 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t26 * t37 * t43)));
+        let t48 = -(c[18] * t0 * t1 * x[3]);
+        let t49 = -(c[18] * t0 * t1 * x[2]);
+        let t50 = c[18] * t0 * t1;
         if c[0] <= 0.0 || c[0].is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
         }
@@ -371,7 +366,7 @@ impl SphereMuscle {
         _t: f64,
         _x: &[f64; 4],
         _u: &[f64; 0],
-        _c: &[f64; 23],
+        _c: &[f64; 19],
     ) -> Result<[f64; 0], ::sinew::Error> {
         let b: [f64; 0] = [0.0; 0];
         Ok(b)
@@ -383,21 +378,21 @@ impl SphereMuscle {
         x: &[f64; 4],
         xdot: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 23],
+        c: &[f64; 19],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut r: [f64; 4] = [0.0; 4];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
         let t5 = c[1] * t0 * t2;
         let t6 = c[1] * t1;
-        let t7 = c[2] + t4;
-        let t8 = c[3] + t5;
-        let t9 = c[4] + t6;
+        let t7 = t4 - c[2];
+        let t8 = t5 - c[3];
+        let t9 = t6 - c[4];
         let t10 = t7 * t7 + t8 * t8 + t9 * t9;
         let t11 = t10.sqrt();
-        let t12 = c[5] + t4;
-        let t13 = c[6] + t5;
-        let t14 = c[7] + t6;
+        let t12 = t4 - c[5];
+        let t13 = t5 - c[6];
+        let t14 = t6 - c[7];
         let t15 = t12 * t12 + t13 * t13 + t14 * t14;
         let t16 = t15.sqrt();
         let t17 = c[0] * (t0 * t0);
@@ -406,13 +401,13 @@ impl SphereMuscle {
         let t20 = c[8] + t11 + t16;
         let t21 = c[1]
             * (c[9] * t0 * t1 * (x[3] * x[3])
-                + c[10] * t20
+                - c[10] * t20
                     * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14)
                         + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
-        let t22 = c[1] * t0
+        let t22 = -(c[1] * t0
             * (c[11] * t1 * x[2] * x[3]
                 + c[10] * t20
-                    * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
+                    * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7))));
         r[0] = xdot[0] - x[2];
         r[1] = xdot[1] - x[3];
         r[2] = c[0] * xdot[2] - t21;
@@ -429,7 +424,7 @@ impl SphereMuscle {
         x: &[f64; 4],
         xdot: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 23],
+        c: &[f64; 19],
     ) -> Result<[f64; 9], ::sinew::Error> {
         let mut dr_dx: [f64; 9] = [0.0; 9];
         let [(t0, t1)] = Self::sincos([x[0]]);
@@ -438,26 +433,26 @@ impl SphereMuscle {
         let t5 = c[1] * t0 * t4;
         let t6 = c[1] * t0 * t3;
         let t7 = c[1] * t1;
-        let t8 = c[2] + t5;
-        let t9 = c[3] + t6;
-        let t10 = c[4] + t7;
+        let t8 = t5 - c[2];
+        let t9 = t6 - c[3];
+        let t10 = t7 - c[4];
         let t11 = t8 * t8 + t9 * t9 + t10 * t10;
         let t12 = t11.sqrt();
-        let t13 = c[5] + t5;
-        let t14 = c[6] + t6;
-        let t15 = c[7] + t7;
+        let t13 = t5 - c[5];
+        let t14 = t6 - c[6];
+        let t15 = t7 - c[7];
         let t16 = t13 * t13 + t14 * t14 + t15 * t15;
         let t17 = t16.sqrt();
         let t18 = x[3] * x[3];
-        let t19 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 + c[18] * t0 * t15;
+        let t19 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 - c[17] * t0 * t15;
         let t20 = 1.0 / t17;
-        let t21 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 + c[18] * t0 * t10;
+        let t21 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 - c[17] * t0 * t10;
         let t22 = 1.0 / t12;
         let t23 = 0.5 * t21 * t22 + 0.5 * t19 * t20;
-        let t24 = c[18] * t0 * t3 * t13 + c[17] * t0 * t4 * t14;
-        let t25 = c[18] * t0 * t3 * t8 + c[17] * t0 * t4 * t9;
+        let t24 = c[17] * t0 * t4 * t14 - c[17] * t0 * t3 * t13;
+        let t25 = c[17] * t0 * t4 * t9 - c[17] * t0 * t3 * t8;
         let t26 = 0.5 * t22 * t25 + 0.5 * t20 * t24;
-        let t27 = c[19] * t0 * t1 * x[3];
+        let t27 = c[18] * t0 * t1 * x[3];
         let t28 = c[8] + t12 + t17;
         let t29 = t4 * t13 + t3 * t14;
         let t30 = t1 * t29 - t0 * t15;
@@ -470,29 +465,28 @@ impl SphereMuscle {
         let t37 = 1.0 / (t11 * t12);
         let t38 = 1.0 / (t16 * t17);
         let t39 = c[1]
-            * (c[10] * t23 * t33
-                + c[10] * t28
+            * (c[9] * (t1 * t1) * t18 - c[10] * t23 * t33
+                - c[10] * t28
                     * (t22 * (c[1] - t0 * t31 - t1 * t10) - 0.5 * t21 * t32 * t37
                         + t20 * (c[1] - t0 * t29 - t1 * t15) - 0.5 * t19 * t30 * t38)
-                + c[9] * (t1 * t1) * t18 + c[20] * (t0 * t0) * t18);
-        let t40 = c[1]
+                - c[9] * (t0 * t0) * t18);
+        let t40 = -(c[1]
             * (c[10] * t26 * t33
                 + c[10] * t28
                     * (t1 * t22 * t35 - 0.5 * t25 * t32 * t37 + t1 * t20 * t34
-                        - 0.5 * t24 * t30 * t38));
-        let t41 = c[1] * t1 * (c[11] * t1 * x[2] * x[3] + c[10] * t28 * t36)
-            + c[1] * t0
-                * (c[10] * t23 * t36
-                    + c[10] * t28 * (-(0.5 * t21 * t35 * t37) - 0.5 * t19 * t34 * t38)
-                    + c[21] * t0 * x[2] * x[3]);
-        let t42 = c[1] * t0
+                        - 0.5 * t24 * t30 * t38)));
+        let t41 = c[1] * t0
+            * (c[10] * t28 * (0.5 * t21 * t35 * t37 + 0.5 * t19 * t34 * t38)
+                - c[10] * t23 * t36 + c[11] * t0 * x[2] * x[3])
+            - c[1] * t1 * (c[11] * t1 * x[2] * x[3] + c[10] * t28 * t36);
+        let t42 = -(c[1] * t0
             * (c[10] * t26 * t36
                 + c[10] * t28
                     * (t22 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t25 * t35 * t37
-                        + t20 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t24 * t34 * t38));
-        let t43 = c[22] * t0 * t1 * x[3];
-        let t44 = c[22] * t0 * t1 * x[2];
-        let t45 = c[19] * t0 * t1;
+                        + t20 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t24 * t34 * t38)));
+        let t43 = -(c[18] * t0 * t1 * x[3]);
+        let t44 = -(c[18] * t0 * t1 * x[2]);
+        let t45 = c[18] * t0 * t1;
         dr_dx[0] = -1.0;
         dr_dx[1] = -1.0;
         dr_dx[2] = -t39;
@@ -514,7 +508,7 @@ impl SphereMuscle {
         x: &[f64; 4],
         _xdot: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 23],
+        c: &[f64; 19],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut dr_dxdot: [f64; 4] = [0.0; 4];
         let t0 = x[0].sin();
@@ -567,7 +561,7 @@ impl SphereMuscle {
         t: f64,
         x: &[f64],
         u: &[f64],
-        c: &[f64; 23],
+        c: &[f64; 19],
         xdot: &mut [f64],
     ) -> Result<(), ::sinew::BatchError> {
         const L: usize = if cfg!(target_feature = "avx512f") { 8 } else { 4 };
@@ -611,7 +605,7 @@ impl SphereMuscle {
     fn rhs_lanes<const L: usize>(
         x: &[[f64; L]; 4],
         _u: &[[f64; L]; 0],
-        c: &[f64; 23],
+        c: &[f64; 19],
     ) -> Result<[[f64; L]; 4], ::sinew::Error> {
         let mut xdot = [[0.0; L]; 4];
         let sc0 = Self::sincos::<L>(::core::array::from_fn(|l| x[0][l]));
@@ -634,15 +628,15 @@ impl SphereMuscle {
         }
         let mut t7 = [0.0; L];
         for l in 0..L {
-            t7[l] = c[2] + t4[l];
+            t7[l] = t4[l] - c[2];
         }
         let mut t8 = [0.0; L];
         for l in 0..L {
-            t8[l] = c[3] + t5[l];
+            t8[l] = t5[l] - c[3];
         }
         let mut t9 = [0.0; L];
         for l in 0..L {
-            t9[l] = c[4] + t6[l];
+            t9[l] = t6[l] - c[4];
         }
         let mut t10 = [0.0; L];
         for l in 0..L {
@@ -654,15 +648,15 @@ impl SphereMuscle {
         }
         let mut t12 = [0.0; L];
         for l in 0..L {
-            t12[l] = c[5] + t4[l];
+            t12[l] = t4[l] - c[5];
         }
         let mut t13 = [0.0; L];
         for l in 0..L {
-            t13[l] = c[6] + t5[l];
+            t13[l] = t5[l] - c[6];
         }
         let mut t14 = [0.0; L];
         for l in 0..L {
-            t14[l] = c[7] + t6[l];
+            t14[l] = t6[l] - c[7];
         }
         let mut t15 = [0.0; L];
         for l in 0..L {
@@ -692,7 +686,7 @@ impl SphereMuscle {
         for l in 0..L {
             t21[l] = c[1]
                 * (c[9] * t0[l] * t1[l] * (x[3][l] * x[3][l])
-                    + c[10] * t20[l]
+                    - c[10] * t20[l]
                         * (t18[l]
                             * (t1[l] * (t3[l] * t12[l] + t2[l] * t13[l])
                                 - t0[l] * t14[l])
@@ -702,11 +696,11 @@ impl SphereMuscle {
         }
         let mut t22 = [0.0; L];
         for l in 0..L {
-            t22[l] = c[1] * t0[l]
+            t22[l] = -(c[1] * t0[l]
                 * (c[11] * t1[l] * x[2][l] * x[3][l]
                     + c[10] * t20[l]
                         * (t18[l] * (t3[l] * t13[l] - t2[l] * t12[l])
-                            + t19[l] * (t3[l] * t8[l] - t2[l] * t7[l])));
+                            + t19[l] * (t3[l] * t8[l] - t2[l] * t7[l]))));
         }
         if c[0] <= 0.0 || c[0].is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
@@ -738,7 +732,7 @@ impl SphereMuscle {
         Ok(xdot)
     }
 }
-impl ::sinew::StaticSystem<2, 4, 0, 10, 23, 1> for SphereMuscle {}
+impl ::sinew::StaticSystem<2, 4, 0, 10, 19, 1> for SphereMuscle {}
 impl ::sinew::Jacobians for SphereMuscle {
     const RESIDUAL_JACOBIAN_X_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_ROW_PTR;
     const RESIDUAL_JACOBIAN_X_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_COLS;
@@ -835,7 +829,7 @@ impl ::sinew::Jacobians for SphereMuscle {
         Ok(())
     }
 }
-impl ::sinew::StaticJacobians<4, 0, 23> for SphereMuscle {}
+impl ::sinew::StaticJacobians<4, 0, 19> for SphereMuscle {}
 impl ::sinew::System for SphereMuscle {
     const NAME: &'static str = "sphere_muscle";
     const NQ: usize = 2;
@@ -845,7 +839,7 @@ impl ::sinew::System for SphereMuscle {
     const INPUTS: &'static [&'static str] = &Self::INPUTS;
     const INPUT_DEFAULTS: &'static [f64] = &Self::INPUT_DEFAULTS;
     const NP: usize = 10;
-    const NC: usize = 23;
+    const NC: usize = 19;
     const NY: usize = 1;
     const COORDINATES: &'static [&'static str] = &Self::COORDINATES;
     const PARAMETERS: &'static [&'static str] = &Self::PARAMETERS;
@@ -859,7 +853,7 @@ impl ::sinew::System for SphereMuscle {
     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), ::sinew::Error> {
         let p: &[f64; 10] = p.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         Self::check_parameters(p)?;
-        let out: &mut [f64; 23] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        let out: &mut [f64; 19] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         *out = Self::prepare(p);
         Ok(())
     }

@@ -507,6 +507,23 @@ impl<'a> Lowerer<'a> {
         Expr::Input(Input::Const(self.consts.get(e)))
     }
 
+    /// A leaf with the sign of a negative parameter-only product taken out:
+    /// −2k is the constant 2k, subtracted, so it shares 2k's entry of `c`.
+    fn signed_leaf(&mut self, e: ExprId) -> (bool, Expr) {
+        if self.mode == Mode::Step
+            && !self.is_literal(e)
+            && let Node::Mul(fs) = self.arena.node(e).clone()
+            && let Some(c) = self.arena.as_num(fs[0])
+            && c.is_negative()
+        {
+            let mut g = fs.to_vec();
+            g[0] = self.arena.num(c.times(Num::Rat(Rational::MINUS_ONE)));
+            let pos = self.arena.mul(&g);
+            return (true, self.leaf(pos));
+        }
+        (false, self.leaf(e))
+    }
+
     /// Decides which nodes get temporaries, then emits them in id order.
     fn schedule(&mut self, roots: &[ExprId], roots_are_values: bool) {
         // Reachable non-leaf nodes and their use counts.
@@ -660,6 +677,17 @@ impl<'a> Lowerer<'a> {
         self.build(e)
     }
 
+    /// An operand with its sign taken out, for a product to absorb.
+    fn operand_signed(&mut self, e: ExprId) -> (bool, Expr) {
+        if self.is_leaf(e) {
+            return self.signed_leaf(e);
+        }
+        if let Some(&v) = self.var_of.get(&e) {
+            return (false, Expr::Var(v));
+        }
+        self.build_signed(e)
+    }
+
     fn build(&mut self, e: ExprId) -> Expr {
         let (neg, x) = self.build_signed(e);
         if neg { Expr::Neg(Box::new(x)) } else { x }
@@ -668,7 +696,7 @@ impl<'a> Lowerer<'a> {
     /// The expression with its sign taken out, so sums can subtract.
     fn build_signed(&mut self, e: ExprId) -> (bool, Expr) {
         match self.arena.node(e).clone() {
-            Node::Add(terms) => (false, self.sum(&terms)),
+            Node::Add(terms) => self.sum_signed(&terms),
             Node::Group(x) => (false, self.operand(x)),
             Node::Mul(fs) => self.product(&fs),
             // The shared sqrt itself.
@@ -696,9 +724,10 @@ impl<'a> Lowerer<'a> {
     /// A term of a sum, with its sign.
     fn term(&mut self, t: ExprId) -> (bool, Expr) {
         if self.is_leaf(t) {
-            return match self.leaf(t) {
-                Expr::Lit(v) if v < 0.0 => (true, Expr::Lit(-v)),
-                x => (false, x),
+            return match self.signed_leaf(t) {
+                (true, x) => (true, x),
+                (false, Expr::Lit(v)) if v < 0.0 => (true, Expr::Lit(-v)),
+                (_, x) => (false, x),
             };
         }
         if let Some(&v) = self.var_of.get(&t) {
@@ -707,7 +736,8 @@ impl<'a> Lowerer<'a> {
         self.build_signed(t)
     }
 
-    fn sum(&mut self, terms: &[ExprId]) -> Expr {
+    /// A sum with its sign taken out (see `build_signed`).
+    fn sum_signed(&mut self, terms: &[ExprId]) -> (bool, Expr) {
         // Parameter-only terms are summed once, in prepare.
         let (fixed, varying): (Vec<ExprId>, Vec<ExprId>) = terms
             .iter()
@@ -727,12 +757,21 @@ impl<'a> Lowerer<'a> {
         if let Some(k) = out.iter().position(|t| !t.0) {
             let first = out.remove(k);
             out.insert(0, first);
+        } else {
+            // Every term subtracted: −(a + b) for the sum's user to absorb
+            // (negation is exact, so −a − b and −(a + b) are the same bits).
+            for t in &mut out {
+                t.0 = false;
+            }
+            if out.len() == 1 {
+                return (true, out.pop().expect("one term").1);
+            }
+            return (true, Expr::Sum(out));
         }
         if out.len() == 1 {
-            let (neg, x) = out.pop().expect("one term");
-            return if neg { Expr::Neg(Box::new(x)) } else { x };
+            return out.pop().expect("one term");
         }
-        Expr::Sum(out)
+        (false, Expr::Sum(out))
     }
 
     fn product(&mut self, fs: &[ExprId]) -> (bool, Expr) {
@@ -748,7 +787,7 @@ impl<'a> Lowerer<'a> {
                 varying.push(f);
             }
         }
-        let mut neg = false;
+        let mut neg;
         let mut num: Vec<Expr> = Vec::new();
         if fixed.is_empty() {
             neg = coeff.is_negative();
@@ -757,8 +796,15 @@ impl<'a> Lowerer<'a> {
                 num.push(Expr::Lit(mag));
             }
         } else {
-            // The coefficient and the parameter-only factors are one constant.
-            let c = self.arena.num(coeff);
+            // The coefficient and the parameter-only factors are one
+            // constant, positive: its sign goes to the term, so that c·x and
+            // −c·x share one entry of `c` (negation is exact: same bits).
+            neg = coeff.is_negative();
+            let c = if neg {
+                self.arena.num(coeff.times(Num::Rat(Rational::MINUS_ONE)))
+            } else {
+                self.arena.num(coeff)
+            };
             let mut g = fixed;
             g.push(c);
             let g = self.arena.mul(&g);
@@ -775,7 +821,9 @@ impl<'a> Lowerer<'a> {
                 den.push(self.power(b, pos));
                 continue;
             }
-            num.push(self.operand(f));
+            let (n, x) = self.operand_signed(f);
+            neg ^= n;
+            num.push(x);
         }
         let numer = match num.len() {
             0 => Expr::Lit(1.0),
