@@ -381,6 +381,14 @@ pub(super) struct Lowerer<'a> {
     pub(super) n_vars: u32,
     temps: HashSet<ExprId>,
     var_of: HashMap<ExprId, u32>,
+    /// Temporaries that hold their node's value negated: the sign is left
+    /// for the readers (sums and products) to absorb.
+    negated: HashSet<u32>,
+    /// Roots whose values other code reuses (`values`): their temporaries
+    /// keep a product's sign in its constant, where it costs nothing.
+    value_roots: HashSet<ExprId>,
+    /// Set for the one product being built as such a root's value.
+    sign_into_constant: bool,
     /// sin(u) ↔ cos(u) when both are needed.
     partner: HashMap<ExprId, ExprId>,
     /// x → the node x^(1/2), when other half-integer powers of x can reuse it.
@@ -398,6 +406,9 @@ impl<'a> Lowerer<'a> {
             n_vars: 0,
             temps: HashSet::new(),
             var_of: HashMap::new(),
+            negated: HashSet::new(),
+            value_roots: HashSet::new(),
+            sign_into_constant: false,
             partner: HashMap::new(),
             sqrt_of: HashMap::new(),
             literal_cache: HashMap::new(),
@@ -411,12 +422,20 @@ impl<'a> Lowerer<'a> {
             let mut value = self.operand(r);
             // A lone root that got a temporary (for depth), defined by the
             // last statement: store its value rather than `let t = …; t`.
-            if let (Expr::Var(v), Some(Stmt::Let { var, .. })) = (&value, self.stmts.last())
+            let (neg, bare) = match &value {
+                Expr::Neg(x) => (true, &**x),
+                x => (false, x),
+            };
+            if let (Expr::Var(v), Some(Stmt::Let { var, .. })) = (bare, self.stmts.last())
                 && v == var
                 && roots.len() == 1
                 && let Some(Stmt::Let { value: inner, .. }) = self.stmts.pop()
             {
-                value = inner;
+                value = if neg {
+                    Expr::Neg(Box::new(inner))
+                } else {
+                    inner
+                };
             }
             self.stmts.push(Stmt::Store {
                 slot: slot as u32,
@@ -440,8 +459,20 @@ impl<'a> Lowerer<'a> {
     /// Schedules `roots` and returns each as a leaf expression (a temporary,
     /// an input or a literal), for code that uses them further.
     pub(super) fn values(&mut self, roots: &[ExprId]) -> Vec<Expr> {
+        self.value_roots.extend(roots.iter().copied());
         self.schedule(roots, true);
-        roots.iter().map(|&r| self.operand(r)).collect()
+        roots
+            .iter()
+            .map(|&r| match self.operand(r) {
+                // A leaf for the caller to reuse: the negation done once.
+                x @ Expr::Neg(_) => {
+                    let var = self.fresh();
+                    self.stmts.push(Stmt::Let { var, value: x });
+                    Expr::Var(var)
+                }
+                x => x,
+            })
+            .collect()
     }
 
     /// The constant 1/c[k], itself a constant from prepare.
@@ -636,10 +667,7 @@ impl<'a> Lowerer<'a> {
                 });
                 continue;
             }
-            let value = self.build(e);
-            let var = self.fresh();
-            self.var_of.insert(e, var);
-            self.stmts.push(Stmt::Let { var, value });
+            self.emit_temporary(e);
         }
     }
 
@@ -649,10 +677,25 @@ impl<'a> Lowerer<'a> {
         if self.var_of.contains_key(&e) || !self.temps.contains(&e) {
             return;
         }
-        let value = self.build(e);
+        self.emit_temporary(e);
+    }
+
+    /// `let t = value`, with a negative value's sign kept out of it.
+    fn emit_temporary(&mut self, e: ExprId) {
+        self.sign_into_constant = self.value_roots.contains(&e);
+        let (neg, value) = self.build_signed(e);
+        self.sign_into_constant = false;
         let var = self.fresh();
+        if neg {
+            self.negated.insert(var);
+        }
         self.var_of.insert(e, var);
         self.stmts.push(Stmt::Let { var, value });
+    }
+
+    /// A temporary as an operand, with its sign.
+    fn var_signed(&self, v: u32) -> (bool, Expr) {
+        (self.negated.contains(&v), Expr::Var(v))
     }
 
     fn arena_lookup_func(&mut self, f: Func, u: ExprId) -> Option<ExprId> {
@@ -672,7 +715,10 @@ impl<'a> Lowerer<'a> {
             return self.leaf(e);
         }
         if let Some(&v) = self.var_of.get(&e) {
-            return Expr::Var(v);
+            return match self.var_signed(v) {
+                (true, x) => Expr::Neg(Box::new(x)),
+                (false, x) => x,
+            };
         }
         self.build(e)
     }
@@ -683,7 +729,7 @@ impl<'a> Lowerer<'a> {
             return self.signed_leaf(e);
         }
         if let Some(&v) = self.var_of.get(&e) {
-            return (false, Expr::Var(v));
+            return self.var_signed(v);
         }
         self.build_signed(e)
     }
@@ -704,6 +750,11 @@ impl<'a> Lowerer<'a> {
                 (false, Expr::Sqrt(Box::new(self.operand(b))))
             }
             Node::Pow(b, x) => (false, self.power(b, x)),
+            // |−x| = |x|: the operand's sign goes.
+            Node::Func(Func::Abs, u) => (
+                false,
+                Expr::Call(Func::Abs, Box::new(self.operand_signed(u).1)),
+            ),
             Node::Func(f, u) => (false, Expr::Call(f, Box::new(self.operand(u)))),
             Node::Atan2(y, x) => (
                 false,
@@ -731,7 +782,7 @@ impl<'a> Lowerer<'a> {
             };
         }
         if let Some(&v) = self.var_of.get(&t) {
-            return (false, Expr::Var(v));
+            return self.var_signed(v);
         }
         self.build_signed(t)
     }
@@ -775,6 +826,7 @@ impl<'a> Lowerer<'a> {
     }
 
     fn product(&mut self, fs: &[ExprId]) -> (bool, Expr) {
+        let into_constant = std::mem::take(&mut self.sign_into_constant);
         let mut coeff = Num::Rat(Rational::ONE);
         let mut fixed: Vec<ExprId> = Vec::new();
         let mut varying: Vec<ExprId> = Vec::new();
@@ -799,7 +851,7 @@ impl<'a> Lowerer<'a> {
             // The coefficient and the parameter-only factors are one
             // constant, positive: its sign goes to the term, so that c·x and
             // −c·x share one entry of `c` (negation is exact: same bits).
-            neg = coeff.is_negative();
+            neg = coeff.is_negative() && !into_constant;
             let c = if neg {
                 self.arena.num(coeff.times(Num::Rat(Rational::MINUS_ONE)))
             } else {
