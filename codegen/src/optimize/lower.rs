@@ -743,7 +743,7 @@ impl<'a> Lowerer<'a> {
     fn build_signed(&mut self, e: ExprId) -> (bool, Expr) {
         match self.arena.node(e).clone() {
             Node::Add(terms) => self.sum_signed(&terms),
-            Node::Group(x) => (false, self.operand(x)),
+            Node::Group(x) => self.operand_signed(x),
             Node::Mul(fs) => self.product(&fs),
             // The shared sqrt itself.
             Node::Pow(b, _) if self.sqrt_of.get(&b) == Some(&e) => {
@@ -892,6 +892,27 @@ impl<'a> Lowerer<'a> {
 
     /// `b^x`: multiplication chains for integers, sqrt for halves.
     fn power(&mut self, b: ExprId, x: ExprId) -> Expr {
+        // (−t)^k of a negated temporary t: t^k, negated for odd k.
+        if let Some(Num::Rat(r)) = self.arena.as_num(x)
+            && r.is_integer()
+            && r.numer().unsigned_abs() <= 64
+            && let Some(&v) = self.var_of.get(&b)
+            && self.negated.contains(&v)
+        {
+            let t = Expr::Var(v);
+            let k = r.numer();
+            let p = self.chain(t, k.unsigned_abs());
+            let p = if k % 2 != 0 {
+                Expr::Neg(Box::new(p))
+            } else {
+                p
+            };
+            return if k < 0 {
+                Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(p))
+            } else {
+                p
+            };
+        }
         let base = self.operand(b);
         let Some(n) = self.arena.as_num(x) else {
             let e = self.operand(x);
