@@ -387,7 +387,9 @@ pub(super) struct Lowerer<'a> {
     /// Roots whose values other code reuses (`values`): their temporaries
     /// keep a product's sign in its constant, where it costs nothing.
     value_roots: HashSet<ExprId>,
-    /// Set for the one product being built as such a root's value.
+    /// Set while such a root's value is built, for the first product built
+    /// in it to take (the root itself when it is a product; a term of it
+    /// when it is a sum, which is as correct, only a different choice).
     sign_into_constant: bool,
     /// sin(u) ↔ cos(u) when both are needed.
     partner: HashMap<ExprId, ExprId>,
