@@ -894,28 +894,21 @@ impl<'a> Lowerer<'a> {
 
     /// `b^x`: multiplication chains for integers, sqrt for halves.
     fn power(&mut self, b: ExprId, x: ExprId) -> Expr {
-        // (−t)^k of a negated temporary t: t^k, negated for odd k.
-        if let Some(Num::Rat(r)) = self.arena.as_num(x)
-            && r.is_integer()
-            && r.numer().unsigned_abs() <= 64
-            && let Some(&v) = self.var_of.get(&b)
-            && self.negated.contains(&v)
-        {
-            let t = Expr::Var(v);
-            let k = r.numer();
-            let p = self.chain(t, k.unsigned_abs());
-            let p = if k % 2 != 0 {
-                Expr::Neg(Box::new(p))
-            } else {
-                p
-            };
-            return if k < 0 {
-                Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(p))
-            } else {
-                p
-            };
-        }
-        let base = self.operand(b);
+        // A negated temporary t: (−t)^k is t^k, negated for odd k.
+        let temp = if self.is_leaf(b) {
+            None
+        } else {
+            self.var_of.get(&b).copied()
+        };
+        let (neg, bare) = match temp {
+            Some(v) => self.var_signed(v),
+            None => (false, self.operand(b)),
+        };
+        let base = if neg {
+            Expr::Neg(Box::new(bare.clone()))
+        } else {
+            bare.clone()
+        };
         let Some(n) = self.arena.as_num(x) else {
             let e = self.operand(x);
             return Expr::Powf(Box::new(base), Box::new(e));
@@ -927,7 +920,12 @@ impl<'a> Lowerer<'a> {
             // powf beyond (q^(3·10⁹) was 2e-7 off by squaring).
             (Num::Rat(r), _) if r.is_integer() && r.numer().unsigned_abs() <= 64 => {
                 let k = r.numer();
-                let p = self.chain(base, k.unsigned_abs());
+                let p = self.chain(bare, k.unsigned_abs());
+                let p = if neg && k % 2 != 0 {
+                    Expr::Neg(Box::new(p))
+                } else {
+                    p
+                };
                 if k < 0 {
                     Expr::Div(Box::new(Expr::Lit(1.0)), Box::new(p))
                 } else {
