@@ -256,6 +256,133 @@ int main(void) {{
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// (y, x) pairs over every octant, ratio and magnitude, the kernel's
+/// reduction points, and its libm cases (zeros, subnormal pairs, beyond
+/// 2^1000, infinities, NaN).
+fn atan2_arguments() -> Vec<(f64, f64)> {
+    let special = [
+        0.0,
+        -0.0,
+        5e-324,
+        3e-310,
+        1.0,
+        -1.0,
+        2e301,
+        f64::INFINITY,
+        f64::NAN,
+    ];
+    let mut xy: Vec<(f64, f64)> = special
+        .iter()
+        .flat_map(|&y| special.iter().map(move |&x| (y, -x)))
+        .collect();
+    for t in [0.25f64, 0.75, 1.0] {
+        for t in [
+            t,
+            f64::from_bits(t.to_bits() - 1),
+            f64::from_bits(t.to_bits() + 1),
+        ] {
+            xy.extend([(t, 1.0), (1.0, -t), (-t, -1.0), (t * 1e-300, 1e-300)]);
+        }
+    }
+    let mut s = 11u64;
+    let mut next = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for i in 0..6000 {
+        let spread = 10f64.powf(8.0 * next());
+        let size = [1.0, 1e-3, 1e5, 1e-290, 1e290][i % 5];
+        xy.push((next() * spread * size, next() * size));
+    }
+    xy
+}
+
+#[test]
+fn the_c_atan2_kernel_gives_the_bits_of_the_rust_kernel() {
+    let dir = std::env::temp_dir().join(format!("sinew-c-atan2-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A wrapping pathway: its geodesic angles are atan2s.
+    let src = std::fs::read_to_string(support::model_path("sphere_muscle_wrapped")).unwrap();
+    write_model("sphere_muscle_wrapped", &src, &dir);
+    let xy = atan2_arguments();
+    let list: Vec<String> = xy
+        .iter()
+        .map(|(y, x)| format!("0x{:016x}u, 0x{:016x}u", y.to_bits(), x.to_bits()))
+        .collect();
+    let main = format!(
+        r#"#include <stdio.h>
+#include <string.h>
+#include "sphere_muscle_wrapped.c"
+static const uint64_t YX[] = {{{}}};
+int main(void) {{
+    for (size_t i = 0; i + 1 < sizeof YX / sizeof YX[0]; i += 2) {{
+        double y, x, a;
+        uint64_t b;
+        memcpy(&y, &YX[i], sizeof y);
+        memcpy(&x, &YX[i + 1], sizeof x);
+        a = sphere_muscle_wrapped_atan2(y, x);
+        memcpy(&b, &a, sizeof b);
+        printf("%016llx\n", (unsigned long long)b);
+    }}
+    return 0;
+}}
+"#,
+        list.join(", ")
+    );
+    std::fs::write(dir.join("atan2.c"), main).unwrap();
+    let mut compilers = vec!["gcc"];
+    if std::env::var_os("SINEW_NO_CLANG").is_none() {
+        compilers.push("clang");
+    }
+    for cc in compilers {
+        for opt in ["-O0", "-O3"] {
+            let exe = dir.join(format!("atan2-{cc}{opt}"));
+            let o = Command::new(cc)
+                .args([
+                    "-std=c99",
+                    "-Wall",
+                    "-Wextra",
+                    "-Wpedantic",
+                    "-Werror",
+                    opt,
+                    "-I",
+                ])
+                .arg(&dir)
+                .arg(dir.join("atan2.c"))
+                .args(["-lm", "-o"])
+                .arg(&exe)
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "{cc} {opt}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let run = Command::new(&exe).output().unwrap();
+            assert!(run.status.success());
+            let out = String::from_utf8(run.stdout).unwrap();
+            let lines: Vec<&str> = out.lines().collect();
+            assert_eq!(lines.len(), xy.len());
+            for (&(y, x), line) in xy.iter().zip(lines) {
+                let want = sinew_codegen::trig::atan2(y, x);
+                let got = f64::from_bits(u64::from_str_radix(line, 16).unwrap());
+                if want.is_nan() {
+                    assert!(got.is_nan(), "{cc} {opt}: atan2({y:e}, {x:e})");
+                } else {
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "{cc} {opt}: atan2({y:e}, {x:e})"
+                    );
+                }
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 #[test]
 fn libm_trig_leaves_the_kernel_out_of_the_c() {
     let src = std::fs::read_to_string(support::model_path("sphere_muscle")).unwrap();

@@ -869,7 +869,8 @@ fn bounded_values(
             }
             Node::Atan2(y_id, _) => {
                 let ((y, ey), (x, ex)) = (ops[0], ops[1]);
-                let v = y.atan2(x);
+                // The generated code's atan2 (trig/atan2.rs), as the evaluator's.
+                let v = sinew_codegen::trig::atan2(y, x);
                 let r = x.hypot(y);
                 let mut e = if ey > 0.0 || ex > 0.0 {
                     (x.abs() * ey + y.abs() * ex) / (r * r)
@@ -878,7 +879,7 @@ fn bounded_values(
                 };
                 for dy in [-ey, ey] {
                     for dx in [-ex, ex] {
-                        let w = (y + dy).atan2(x + dx);
+                        let w = sinew_codegen::trig::atan2(y + dy, x + dx);
                         if w.is_finite() && v.is_finite() {
                             e = e.max((w - v).abs());
                         }

@@ -316,6 +316,10 @@ fn source(p: &Program) -> String {
         sincos_kernel(&mut w, p);
     }
     hyperbolic(&mut w, p);
+    if p.calls_atan2() {
+        w.blank();
+        atan2_kernel(&mut w, p);
+    }
     if checks_finite(p) {
         w.blank();
         w.line("/* Finite by the bits: under -ffinite-math-only (-ffast-math, -Ofast)");
@@ -395,6 +399,49 @@ fn hyperbolic(w: &mut SourceWriter, p: &Program) {
         w.line("return 0.5 * (e + 1.0 / e);");
         w.close("");
     }
+}
+
+/// The C translation of `trig/atan2.rs`, with its constants read from there:
+/// the same arithmetic as the tape and the Rust (tests/c_backend.rs checks
+/// the bits).
+fn atan2_kernel(w: &mut SourceWriter, p: &Program) {
+    let name = &p.model_name;
+    w.line("/* atan2(y, x): t = min(|x|, |y|)/max(|x|, |y|) reduced by");
+    w.line(" * atan t = atan c + atan((t - c)/(1 + t c)), c = 0, 1/2 or 1, to |u| <= 1/4, a");
+    w.line(" * polynomial there and the octant. Within 2 ulp of glibc's atan2 and about twice");
+    w.line(" * as fast; libm for NaN, infinities, and where both |x| and |y| are below");
+    w.line(" * 2^-1000 or one is beyond 2^1000. */");
+    w.open(format!(
+        "static inline double {name}_atan2(double y, double x)"
+    ));
+    kernel_constants(w, crate::trig::atan2_constants());
+    w.line("const double ax = fabs(x);");
+    w.line("const double ay = fabs(y);");
+    w.open("if (!(ax <= LIMIT && ay <= LIMIT && (ax >= SMALL || ay >= SMALL)))");
+    w.line("return atan2(y, x);");
+    w.close("");
+    w.line("const int swap = ay > ax;");
+    w.line("const double n = swap ? ax : ay;");
+    w.line("const double d = swap ? ay : ax;");
+    w.line("/* 4n is exact: t < 1/4 is decided without rounding or underflow. */");
+    w.line("const int big = 4.0 * n >= 3.0 * d;");
+    w.line("const int mid = 4.0 * n >= d;");
+    w.line("const double c = big ? 1.0 : (mid ? 0.5 : 0.0);");
+    w.line("const double b0 = big ? QUARTER_PI[0] : (mid ? ATAN_HALF[0] : 0.0);");
+    w.line("const double b1 = big ? QUARTER_PI[1] : (mid ? ATAN_HALF[1] : 0.0);");
+    w.line("const double u = (n - c * d) / (d + c * n);");
+    w.line("const double z = u * u;");
+    w.line("const double z2 = z * z;");
+    w.line("const double z4 = z2 * z2;");
+    w.line("const double z8 = z4 * z4;");
+    w.line("const double q = ((P[0] + z * P[1]) + z2 * (P[2] + z * P[3])) + z4 * ((P[4] + z * P[5]) + z2 * (P[6] + z * P[7])) + z8 * P[8];");
+    w.line("const double r = b0 + (b1 + (u + (u * z) * q));");
+    w.line("const int neg = x < 0.0;");
+    w.line("const double t0 = swap ? HALF_PI[0] : (neg ? PI[0] : 0.0);");
+    w.line("const double t1 = swap ? HALF_PI[1] : (neg ? PI[1] : 0.0);");
+    w.line("const double s = neg != swap ? -r : r;");
+    w.line("return copysign(t0 + (t1 + s), y);");
+    w.close("");
 }
 
 /// Whether some function checks its results' finiteness.
@@ -877,7 +924,12 @@ fn expr(p: &Program, at: At, e: &Expr, _depth: u8) -> String {
             format!("{}_{}({})", p.model_name, c_func(*f), expr(p, at, a, 0))
         }
         Expr::Call(f, a) => format!("{}({})", c_func(*f), expr(p, at, a, 0)),
-        Expr::Atan2(y, x) => format!("atan2({}, {})", expr(p, at, y, 0), expr(p, at, x, 0)),
+        Expr::Atan2(y, x) => format!(
+            "{}_atan2({}, {})",
+            p.model_name,
+            expr(p, at, y, 0),
+            expr(p, at, x, 0)
+        ),
         Expr::Powf(b, x) => format!("pow({}, {})", expr(p, at, b, 0), expr(p, at, x, 0)),
         Expr::Select(c, a, b) => {
             format!(

@@ -73,6 +73,11 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
         .into_iter()
         .filter(|f| p.calls(*f))
         .map(crate::trig::hyperbolic_tokens);
+    let atan2 = if p.calls_atan2() {
+        crate::trig::atan2_tokens()
+    } else {
+        quote!()
+    };
     let patterns = pattern_consts(p);
     let timed = |kind: Kind| {
         let name = format_ident!("{}", kind.name());
@@ -157,6 +162,7 @@ fn model_tokens(p: &Program, ty: &Ident, vis: &TokenStream) -> TokenStream {
             #(#fns)*
             #batch
             #(#hyperbolic)*
+            #atan2
         }
 
         impl ::sinew::StaticSystem<#nq, #nx, #nu, #np, #nc, #ny> for #ty {}
@@ -760,8 +766,9 @@ fn expr(p: &Program, at: At, e: &Expr) -> TokenStream {
             quote!(#a.#m())
         }
         Expr::Atan2(y, x) => {
-            let (y, x) = (receiver(p, at, y), expr(p, at, x));
-            quote!(#y.atan2(#x))
+            // The kernel of trig/atan2.rs, as the tape and the C.
+            let (y, x) = (expr(p, at, y), expr(p, at, x));
+            quote!(Self::atan2(#y, #x))
         }
         Expr::Powf(b, x) => {
             let (b, x) = (receiver(p, at, b), expr(p, at, x));

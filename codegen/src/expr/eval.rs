@@ -84,7 +84,7 @@ impl Evaluator {
                 Op::Mul(xs) => xs.iter().map(|&x| v[x as usize]).product(),
                 Op::Pow(a, b) => pow(v[*a as usize], v[*b as usize]),
                 Op::Func(f, a) => f.apply(v[*a as usize]),
-                Op::Atan2(a, b) => v[*a as usize].atan2(v[*b as usize]),
+                Op::Atan2(a, b) => crate::trig::atan2(v[*a as usize], v[*b as usize]),
                 Op::Copy(a) => v[*a as usize],
                 Op::Select(c, a, b) => {
                     if v[*c as usize] > 0.0 {

@@ -406,6 +406,16 @@ impl Program {
         })
     }
 
+    /// Whether some function calls atan2 (and so carries its kernel).
+    pub fn calls_atan2(&self) -> bool {
+        self.functions.iter().any(|f| {
+            f.stmts
+                .iter()
+                .flat_map(Stmt::exprs)
+                .any(|e| e.any(|x| matches!(x, Expr::Atan2(..))))
+        })
+    }
+
     /// The state's length, 2·NQ + NZ.
     pub fn nx(&self) -> usize {
         2 * self.nq + self.nz

@@ -407,7 +407,9 @@ impl Tape {
                 Ins::Div(d, a, b) => r[d as usize] = r[a as usize] / r[b as usize],
                 Ins::Sqrt(d, a) => r[d as usize] = r[a as usize].sqrt(),
                 Ins::Call(d, func, a) => r[d as usize] = func.apply(r[a as usize]),
-                Ins::Atan2(d, a, b) => r[d as usize] = r[a as usize].atan2(r[b as usize]),
+                Ins::Atan2(d, a, b) => {
+                    r[d as usize] = crate::trig::atan2(r[a as usize], r[b as usize])
+                }
                 Ins::Powf(d, a, b) => r[d as usize] = r[a as usize].powf(r[b as usize]),
                 Ins::Select(d, cnd, a, b) => {
                     r[d as usize] = if r[cnd as usize] > 0.0 {

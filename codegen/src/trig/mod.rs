@@ -8,6 +8,11 @@
 //! (with the constants read from the same file). A lone sin or cos stays
 //! libm's: the kernel computes both, and costs more than libm's one.
 //! [`Trig::Libm`] keeps the platform's libm for the pairs too.
+//!
+//! atan2 (a wrapping pathway's angles, in the rhs and in prepare) and the
+//! hyperbolic functions (De Groote's curves) are kernels too, written once
+//! the same way (`atan2.rs`, `hyperbolic.rs`), whatever [`Trig`] says: glibc's
+//! atan2 and tanh cost several times the arithmetic they replace.
 
 include!("sincos.rs");
 
@@ -29,6 +34,36 @@ mod hyperbolic {
 /// backend translates), so the tape, the Rust and the C agree bit for bit.
 pub fn hyperbolic(f: crate::expr::Func, x: f64) -> f64 {
     hyperbolic::apply(f, x)
+}
+
+mod arctangent {
+    include!("atan2.rs");
+
+    pub(super) fn apply(y: f64, x: f64) -> f64 {
+        atan2(y, x)
+    }
+}
+
+/// atan2(y, x) as the generated code computes it (`atan2.rs`, which the Rust
+/// backend copies and the C backend translates), so that the tape, the Rust
+/// and the C agree bit for bit.
+pub fn atan2(y: f64, x: f64) -> f64 {
+    arctangent::apply(y, x)
+}
+
+/// The source of the atan2 kernel, as the Rust backend copies it.
+const ATAN2_RUST: &str = include_str!("atan2.rs");
+
+/// The tokens of the generated code's `atan2`, to become an associated
+/// function (lexed, not parsed: the emitters only pass them on).
+pub(crate) fn atan2_tokens() -> proc_macro2::TokenStream {
+    ATAN2_RUST.parse().expect("atan2.rs lexes")
+}
+
+/// The atan2 kernel's named constants in source order, for the C backend.
+pub(crate) fn atan2_constants() -> &'static [(String, Vec<f64>)] {
+    static CONSTANTS: std::sync::OnceLock<Vec<(String, Vec<f64>)>> = std::sync::OnceLock::new();
+    CONSTANTS.get_or_init(|| read_constants(ATAN2_RUST))
 }
 
 /// The source of the hyperbolic functions, as the Rust backend copies it.
@@ -91,11 +126,11 @@ pub(crate) fn kernel_tokens() -> proc_macro2::TokenStream {
 /// the C backend. Read once per process.
 pub(crate) fn kernel_constants() -> &'static [(String, Vec<f64>)] {
     static CONSTANTS: std::sync::OnceLock<Vec<(String, Vec<f64>)>> = std::sync::OnceLock::new();
-    CONSTANTS.get_or_init(read_constants)
+    CONSTANTS.get_or_init(|| read_constants(SINCOS_RUST))
 }
 
-fn read_constants() -> Vec<(String, Vec<f64>)> {
-    let item: syn::ImplItemFn = syn::parse_str(SINCOS_RUST).expect("sincos.rs is one function");
+fn read_constants(source: &str) -> Vec<(String, Vec<f64>)> {
+    let item: syn::ImplItemFn = syn::parse_str(source).expect("a kernel's file is one function");
     let mut out = Vec::new();
     for stmt in &item.block.stmts {
         let syn::Stmt::Item(syn::Item::Const(c)) = stmt else {
@@ -121,7 +156,7 @@ fn number(e: &syn::Expr) -> f64 {
             expr,
             ..
         }) => -number(expr),
-        other => panic!("sincos.rs constants are float literals, not {other:?}"),
+        other => panic!("kernel constants are float literals, not {other:?}"),
     }
 }
 
@@ -259,6 +294,100 @@ mod tests {
     }
 
     #[test]
+    fn atan2_within_two_ulp_of_libm_in_every_octant_and_magnitude() {
+        let mut worst = 0.0f64;
+        let mut exact = 0usize;
+        let (mut ys, mut xs) = (uniform(21), uniform(22));
+        let mut scales = uniform(23);
+        for i in 0..400_000 {
+            // Ratios from 1 to 1e±12 and magnitudes from 1e-300 to 1e300.
+            let spread = 10f64.powf(12.0 * scales.next().unwrap());
+            let size = 10f64.powf(300.0 * scales.next().unwrap());
+            let (y, x) = (ys.next().unwrap(), xs.next().unwrap());
+            let (y, x) = if i % 2 == 0 {
+                (y * spread, x)
+            } else {
+                (y, x * spread)
+            };
+            let (y, x) = (y * size, x * size);
+            let (got, want) = (atan2(y, x), y.atan2(x));
+            let e = ulps(got, want);
+            worst = worst.max(e);
+            exact += usize::from(e == 0.0);
+            assert!(e <= 2.0, "atan2({y:e}, {x:e}) = {got:e}, libm {want:e}");
+        }
+        // Mostly the same bits as glibc's.
+        assert!(
+            exact > 300_000,
+            "{exact} of 400000 exact, worst {worst} ulp"
+        );
+    }
+
+    #[test]
+    fn atan2_at_the_reduction_points_and_the_octant_edges() {
+        for t in [0.25f64, 0.75, 1.0, 0.5, 1.0 / 3.0] {
+            for t in [
+                t,
+                f64::from_bits(t.to_bits() - 1),
+                f64::from_bits(t.to_bits() + 1),
+            ] {
+                for (y, x) in [(t, 1.0), (1.0, t), (-t, 1.0), (t, -1.0), (-1.0, -t)] {
+                    for scale in [1.0, 3e-310, 7e299] {
+                        let (y, x) = (y * scale, x * scale);
+                        let (got, want) = (atan2(y, x), y.atan2(x));
+                        assert!(
+                            ulps(got, want) <= 2.0,
+                            "atan2({y:e}, {x:e}) = {got:e}, libm {want:e}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn atan2_gives_libms_bits_at_zeros_infinities_and_beyond_its_range() {
+        let special = [
+            0.0,
+            -0.0,
+            5e-324,
+            -5e-324,
+            1.0,
+            -1.0,
+            1e301,
+            -1e301,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for &y in &special {
+            for &x in &special {
+                let (got, want) = (atan2(y, x), y.atan2(x));
+                // Finite inputs inside the range are the kernel's (2 ulp);
+                // the rest, and every signed zero and quadrant, libm's bits.
+                assert!(
+                    got.to_bits() == want.to_bits() || ulps(got, want) <= 2.0,
+                    "atan2({y:e}, {x:e}) = {got:e}, libm {want:e}"
+                );
+                assert_eq!(
+                    got.is_sign_negative(),
+                    want.is_sign_negative(),
+                    "atan2({y:e}, {x:e})"
+                );
+                if y == 0.0
+                    || x.is_infinite()
+                    || y.is_infinite()
+                    || y.abs() > 1e301
+                    || x.abs() > 1e301
+                {
+                    assert_eq!(got.to_bits(), want.to_bits(), "atan2({y:e}, {x:e})");
+                }
+            }
+            assert!(atan2(y, f64::NAN).is_nan() && atan2(f64::NAN, y).is_nan());
+        }
+    }
+
+    #[test]
     fn kernel_constants_are_read_from_its_source() {
         let k = kernel_constants();
         let names: Vec<&str> = k.iter().map(|(n, _)| n.as_str()).collect();
@@ -283,5 +412,25 @@ mod tests {
         assert_eq!(sum, std::f64::consts::FRAC_PI_2);
         assert_eq!(k[8].1.len(), 6);
         assert_eq!(k[9].1[0], 1.0 / 24.0);
+        let a = atan2_constants();
+        let names: Vec<&str> = a.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "LIMIT",
+                "SMALL",
+                "P",
+                "ATAN_HALF",
+                "QUARTER_PI",
+                "HALF_PI",
+                "PI"
+            ]
+        );
+        assert_eq!(a[0].1, [2f64.powi(1000)]);
+        assert_eq!(a[1].1, [2f64.powi(-1000)]);
+        assert_eq!(a[2].1[0], -1.0 / 3.0);
+        assert_eq!(a[4].1[0], std::f64::consts::FRAC_PI_4);
+        assert_eq!(a[5].1[0], std::f64::consts::FRAC_PI_2);
+        assert_eq!(a[6].1[0], std::f64::consts::PI);
     }
 }
