@@ -667,6 +667,20 @@ impl Arena {
                 return self.undefined();
             }
         }
+        // Of a choice between numbers: the choice between the two values,
+        // where both have one (constants the optimizer folds).
+        if let Node::Select(c, t, e) = *self.node(a)
+            && self.as_num(t).is_some()
+            && self.as_num(e).is_some()
+        {
+            let (ft, fe) = (self.func(f, t), self.func(f, e));
+            if [ft, fe]
+                .iter()
+                .all(|&v| self.is_constant(v) && !self.is_undefined(v))
+            {
+                return self.select(c, ft, fe);
+            }
+        }
         match (f, self.node(a).clone()) {
             (Func::Abs, Node::Func(Func::Abs, _)) => a,
             _ => self.intern(Node::Func(f, a)),
@@ -685,6 +699,23 @@ impl Arena {
                 return self.zero();
             }
             return self.float(yn.to_f64().atan2(xn.to_f64()));
+        }
+        // A number against a choice between numbers (a pathway's guard,
+        // `d > 0 ? k : 1`): both branches fold, and the call leaves the program.
+        for (i, e) in [y, x].into_iter().enumerate() {
+            let other = if i == 0 { x } else { y };
+            if let Node::Select(c, a, b) = *self.node(e)
+                && self.as_num(other).is_some()
+                && self.as_num(a).is_some()
+                && self.as_num(b).is_some()
+            {
+                let (ta, tb) = if i == 0 {
+                    (self.atan2(a, x), self.atan2(b, x))
+                } else {
+                    (self.atan2(y, a), self.atan2(y, b))
+                };
+                return self.select(c, ta, tb);
+            }
         }
         // Behind a choice made by the parameters alone (a pathway's guard):
         // when the chosen branch turns with a coordinate, the choice is
@@ -1153,6 +1184,35 @@ mod tests {
             }
         }
         assert!(worst < 1e-14, "worst {worst}");
+    }
+
+    #[test]
+    fn a_function_of_a_choice_between_numbers_is_a_choice_between_values() {
+        let mut a = Arena::new();
+        let c = a.new_param("c");
+        let (k, one, quarter) = (a.float(0.02), a.one(), a.float(-0.25));
+        let guard = a.select(c, k, one);
+        let e = a.atan2(quarter, guard);
+        let Node::Select(cc, t, f) = *a.node(e) else {
+            panic!("{:?}", a.node(e));
+        };
+        assert_eq!(cc, c);
+        assert_eq!(a.as_num(t).unwrap().to_f64(), (-0.25f64).atan2(0.02));
+        assert_eq!(a.as_num(f).unwrap().to_f64(), (-0.25f64).atan2(1.0));
+        let e = a.atan2(guard, quarter);
+        assert!(matches!(a.node(e), Node::Select(..)));
+        let e = a.func(Func::Exp, guard);
+        let Node::Select(_, t, f) = *a.node(e) else {
+            panic!("{:?}", a.node(e));
+        };
+        assert_eq!(a.as_num(t).unwrap().to_f64(), 0.02f64.exp());
+        // e¹ stays exact, a constant.
+        assert!(matches!(a.node(f), Node::Func(Func::Exp, _)) && a.is_constant(f));
+        // A branch without a real value keeps the call.
+        let minus = a.float(-1.0);
+        let guard = a.select(c, k, minus);
+        let e = a.func(Func::Ln, guard);
+        assert!(matches!(a.node(e), Node::Func(Func::Ln, _)));
     }
 
     #[test]
