@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::Command;
 
 use sinew_codegen::builder::render;
-use sinew_codegen::optimize::{Kind, Program, Stmt};
+use sinew_codegen::optimize::{Expr, Kind, Program, Stmt};
 
 use support::clang_available;
 
@@ -381,6 +381,50 @@ int main(void) {{
         }
     }
     let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_guards_fallback_atan2_runs_only_when_its_branch_is_taken() {
+    // The wrap angles' sums go through one atan2 behind `r > 0`; the
+    // fallback's two atan2s are shared between the two pathways. A statement
+    // of their own would run on every prepare.
+    let src = std::fs::read_to_string(support::model_path("sphere_muscle_wrapped")).unwrap();
+    let model = sinew_codegen::parse_model(&src, "sphere_muscle_wrapped.rs").unwrap();
+    let program = Program::build(&model);
+    let prepare = program.function(Kind::Prepare);
+    let eager: Vec<&Stmt> = prepare
+        .stmts
+        .iter()
+        .filter(|s| {
+            matches!(
+                s,
+                Stmt::Let {
+                    value: Expr::Atan2(..),
+                    ..
+                }
+            )
+        })
+        .collect();
+    assert!(eager.is_empty(), "{eager:?}");
+    let calls = prepare
+        .stmts
+        .iter()
+        .flat_map(Stmt::exprs)
+        .map(count_atan2)
+        .sum::<usize>();
+    assert!(
+        calls >= 2,
+        "the two merged angles and their fallbacks: {calls}"
+    );
+}
+
+fn count_atan2(e: &Expr) -> usize {
+    let mut n = 0;
+    e.any(|x| {
+        n += usize::from(matches!(x, Expr::Atan2(..)));
+        false
+    });
+    n
 }
 
 #[test]

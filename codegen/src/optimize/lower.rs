@@ -584,6 +584,8 @@ impl<'a> Lowerer<'a> {
         order.sort_unstable();
         let present: HashSet<ExprId> = order.iter().copied().collect();
         let mut depth: HashMap<ExprId, u32> = HashMap::new();
+        // Bases a power reads twice: temporaries whoever reads them.
+        let mut forced: HashSet<ExprId> = HashSet::new();
         for &e in &order {
             let mut temp = uses[&e] >= 2;
             match self.arena.node(e).clone() {
@@ -602,6 +604,7 @@ impl<'a> Lowerer<'a> {
                         && present.contains(&b)
                     {
                         self.temps.insert(b);
+                        forced.insert(b);
                         depth.insert(b, 0);
                     }
                     // x^(k/2) next to sqrt(x): one sqrt, the rest by products.
@@ -638,6 +641,7 @@ impl<'a> Lowerer<'a> {
             self.temps.insert(a);
             self.temps.insert(b);
         }
+        self.repeat_in_branches(roots, &order, &forced);
         for e in order {
             if !self.temps.contains(&e) || self.var_of.contains_key(&e) {
                 continue;
@@ -670,6 +674,61 @@ impl<'a> Lowerer<'a> {
                 continue;
             }
             self.emit_temporary(e);
+        }
+    }
+
+    /// In prepare, a temporary that only the branches of choices read, one
+    /// operation over values at hand, is repeated in them instead: as a
+    /// statement it would run on every call, in a branch only when that is
+    /// taken (the backends evaluate a choice's branches lazily). Prepare's
+    /// choices are guards whose fallbacks hardly run (sphere_muscle_wrapped
+    /// loses an atan2). Not in the state's functions: there both sides of a
+    /// wrap run often, and a value two readers share in the taken side ran
+    /// twice (elbow_wrap's rhs 3–8 % slower, measured).
+    fn repeat_in_branches(&mut self, roots: &[ExprId], order: &[ExprId], forced: &HashSet<ExprId>) {
+        if self.mode != Mode::Prepare {
+            return;
+        }
+        // What every call computes: the roots and the temporaries'
+        // operands, through inlined nodes, short of a choice's branches.
+        let mut read = HashSet::new();
+        let mut stack: Vec<ExprId> = roots.to_vec();
+        for &t in order.iter().filter(|t| self.temps.contains(t)) {
+            stack.extend(self.arena.operands(t));
+        }
+        let mut open = HashSet::new();
+        while let Some(e) = stack.pop() {
+            if self.is_leaf(e) || !open.insert(e) {
+                continue;
+            }
+            read.insert(e);
+            if self.temps.contains(&e) {
+                continue;
+            }
+            match *self.arena.node(e) {
+                Node::Select(c, _, _) => stack.push(c),
+                _ => stack.extend(self.arena.operands(e)),
+            }
+        }
+        let mut repeated: HashSet<ExprId> = HashSet::new();
+        for &e in order {
+            if !self.temps.contains(&e)
+                || read.contains(&e)
+                || self.partner.contains_key(&e)
+                || self.sqrt_of.values().any(|&s| s == e)
+                || forced.contains(&e)
+                || matches!(self.arena.node(e), Node::Group(_))
+            {
+                continue;
+            }
+            let at_hand =
+                self.arena.operands(e).into_iter().all(|c| {
+                    self.is_leaf(c) || (self.temps.contains(&c) && !repeated.contains(&c))
+                });
+            if at_hand {
+                self.temps.remove(&e);
+                repeated.insert(e);
+            }
         }
     }
 
