@@ -1240,15 +1240,34 @@ int main(void) {
 }
 
 #[test]
+fn a_product_the_solve_reuses_carries_its_sign_in_its_constant() {
+    // −4·x as (−4)·x, −c·t for a negated temporary t as c'·t with c' = −c:
+    // no `t1 = −t0` before the solve reads the value. Session 11's sign
+    // handling had left one in these three rhs.
+    for name in ["spring", "sphere_muscle", "elbow_muscles"] {
+        let src = std::fs::read_to_string(support::model_path(name)).unwrap();
+        let program = Program::build(&sinew_codegen::parse_model(&src, "m.rs").unwrap());
+        let negations: Vec<&Stmt> = program
+            .function(Kind::Rhs)
+            .stmts
+            .iter()
+            .filter(|s| matches!(s, Stmt::Let { value: Expr::Neg(x), .. } if matches!(**x, Expr::Var(_))))
+            .collect();
+        assert!(negations.is_empty(), "{name}: {negations:?}");
+    }
+}
+
+#[test]
 fn a_constant_and_its_negation_share_one_entry_of_c() {
     // The sign of a parameter-only factor goes to its term: c·x and −c·x
     // read one entry of c. (A value the solve reuses keeps its sign in its
-    // constant instead, where it costs no negation.) Before, these models'
-    // prepare filled 37, 31 and 23 entries, among them p₃ and −p₃.
+    // constant instead, where it costs no negation: the seed's −p₀ is such
+    // an entry, 21 rather than 20.) Before, these models' prepare filled 37,
+    // 31 and 23 entries, among them p₃ and −p₃.
     for (name, most) in [
         ("double_pendulum", 28),
         ("rigid_body_3d", 20),
-        ("sphere_muscle", 20),
+        ("sphere_muscle", 21),
     ] {
         let src = std::fs::read_to_string(support::model_path(name)).unwrap();
         let program = Program::build(&sinew_codegen::parse_model(&src, "m.rs").unwrap());

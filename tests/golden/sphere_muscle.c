@@ -145,14 +145,15 @@ void sphere_muscle_prepare(const double *SPHERE_MUSCLE_RESTRICT p, double *SPHER
     c[9] = p[0] * p[1];
     c[10] = p[2];
     c[11] = 2.0 * p[0] * p[1];
-    c[12] = t1 / p[1];
-    c[13] = 0.5 * p[2];
-    c[14] = t0;
-    c[15] = 0.5 * p[1];
-    c[16] = t2;
-    c[17] = 2.0 * p[0];
-    c[18] = 2.0 * p[1] * t0;
-    c[19] = -(2.0 * p[1] * t0);
+    c[12] = -p[0];
+    c[13] = t1 / p[1];
+    c[14] = 0.5 * p[2];
+    c[15] = t0;
+    c[16] = 0.5 * p[1];
+    c[17] = t2;
+    c[18] = 2.0 * p[0];
+    c[19] = 2.0 * p[1] * t0;
+    c[20] = -(2.0 * p[1] * t0);
 }
 
 int sphere_muscle_mass_matrix(const double *SPHERE_MUSCLE_RESTRICT q, const double *SPHERE_MUSCLE_RESTRICT c, double *SPHERE_MUSCLE_RESTRICT M) {
@@ -222,21 +223,20 @@ int sphere_muscle_rhs(double t, const double *SPHERE_MUSCLE_RESTRICT x, const do
     const double t19 = 1.0 / t11;
     const double t20 = c[8] + t11 + t16;
     const double t21 = c[1] * (c[9] * t0 * t1 * (x[3] * x[3]) - c[10] * t20 * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14) + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
-    const double t22 = c[1] * t0 * (c[11] * t1 * x[2] * x[3] + c[10] * t20 * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
-    const double t23 = -t22;
+    const double t22 = c[12] * t0 * (c[11] * t1 * x[2] * x[3] + c[10] * t20 * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
     if (!(c[0] > 0.0)) {
         return SPHERE_MUSCLE_SINGULAR;
     }
     if (!(t17 > 0.0)) {
         return SPHERE_MUSCLE_SINGULAR;
     }
-    const double t24 = 1.0 / t17;
-    const double t25 = t23 * t24;
-    const double t26 = t21 * c[12];
+    const double t23 = 1.0 / t17;
+    const double t24 = t22 * t23;
+    const double t25 = t21 * c[13];
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = t26;
-    xdot[3] = t25;
+    xdot[2] = t25;
+    xdot[3] = t24;
     for (int i = 0; i < 4; ++i) {
         if (!sphere_muscle_finite(xdot[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
@@ -258,7 +258,7 @@ int sphere_muscle_energy(const double *SPHERE_MUSCLE_RESTRICT x, const double *S
     const double t11 = t5 - c[6];
     const double t12 = t6 - c[7];
     const double t13 = c[8] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
-    e[0] = c[13] * (t13 * t13) + c[14] * (c[15] * (x[2] * x[2]) + c[15] * (t0 * t0) * (x[3] * x[3]));
+    e[0] = c[14] * (t13 * t13) + c[15] * (c[16] * (x[2] * x[2]) + c[16] * (t0 * t0) * (x[3] * x[3]));
     for (int i = 0; i < 1; ++i) {
         if (!sphere_muscle_finite(e[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
@@ -280,7 +280,7 @@ int sphere_muscle_outputs(const double *SPHERE_MUSCLE_RESTRICT x, const double *
     const double t10 = t4 - c[5];
     const double t11 = t5 - c[6];
     const double t12 = t6 - c[7];
-    y[0] = c[16] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
+    y[0] = c[17] + sqrt(t7 * t7 + t8 * t8 + t9 * t9) + sqrt(t10 * t10 + t11 * t11 + t12 * t12);
     for (int i = 0; i < 1; ++i) {
         if (!sphere_muscle_finite(y[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
@@ -313,15 +313,15 @@ int sphere_muscle_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, con
     const double t18 = t0 * t0;
     const double t19 = c[0] * t18;
     const double t20 = x[3] * x[3];
-    const double t21 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 - c[17] * t0 * t15;
+    const double t21 = c[18] * t4 * t1 * t13 + c[18] * t3 * t1 * t14 - c[18] * t0 * t15;
     const double t22 = 1.0 / t17;
-    const double t23 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 - c[17] * t0 * t10;
+    const double t23 = c[18] * t4 * t1 * t8 + c[18] * t3 * t1 * t9 - c[18] * t0 * t10;
     const double t24 = 1.0 / t12;
     const double t25 = 0.5 * t23 * t24 + 0.5 * t21 * t22;
-    const double t26 = c[17] * t0 * t4 * t14 - c[17] * t0 * t3 * t13;
-    const double t27 = c[17] * t0 * t4 * t9 - c[17] * t0 * t3 * t8;
+    const double t26 = c[18] * t0 * t4 * t14 - c[18] * t0 * t3 * t13;
+    const double t27 = c[18] * t0 * t4 * t9 - c[18] * t0 * t3 * t8;
     const double t28 = 0.5 * t24 * t27 + 0.5 * t22 * t26;
-    const double t29 = c[18] * t0 * t1 * x[3];
+    const double t29 = c[19] * t0 * t1 * x[3];
     const double t30 = c[8] + t12 + t17;
     const double t31 = t4 * t13 + t3 * t14;
     const double t32 = t1 * t31 - t0 * t15;
@@ -332,35 +332,32 @@ int sphere_muscle_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, con
     const double t38 = t4 * t9 - t3 * t8;
     const double t39 = t22 * t37 + t24 * t38;
     const double t40 = c[11] * t1 * x[2] * x[3] + c[10] * t30 * t39;
-    const double t41 = c[1] * t0 * t40;
+    const double t41 = c[12] * t0 * t40;
     const double t42 = 1.0 / (t11 * t12);
     const double t43 = 1.0 / (t16 * t17);
     const double t44 = c[1] * (c[9] * (t1 * t1) * t20 - c[10] * t25 * t35 - c[10] * t30 * (t24 * (c[1] - t0 * t33 - t1 * t10) - 0.5 * t23 * t34 * t42 + t22 * (c[1] - t0 * t31 - t1 * t15) - 0.5 * t21 * t32 * t43) - c[9] * t18 * t20);
-    const double t45 = c[1] * (c[10] * t28 * t35 + c[10] * t30 * (t1 * t24 * t38 - 0.5 * t27 * t34 * t42 + t1 * t22 * t37 - 0.5 * t26 * t32 * t43));
+    const double t45 = c[12] * (c[10] * t28 * t35 + c[10] * t30 * (t1 * t24 * t38 - 0.5 * t27 * t34 * t42 + t1 * t22 * t37 - 0.5 * t26 * t32 * t43));
     const double t46 = c[1] * t0 * (c[10] * t30 * (0.5 * t23 * t38 * t42 + 0.5 * t21 * t37 * t43) - c[10] * t25 * t39 + c[11] * t0 * x[2] * x[3]) - c[1] * t1 * t40;
-    const double t47 = c[1] * t0 * (c[10] * t28 * t39 + c[10] * t30 * (t24 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t27 * t38 * t42 + t22 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t26 * t37 * t43));
-    const double t48 = c[19] * t0 * t1 * x[3];
-    const double t49 = c[19] * t0 * t1 * x[2];
-    const double t50 = c[18] * t0 * t1;
-    const double t51 = -t41;
-    const double t52 = -t45;
-    const double t53 = -t47;
+    const double t47 = c[12] * t0 * (c[10] * t28 * t39 + c[10] * t30 * (t24 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t27 * t38 * t42 + t22 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t26 * t37 * t43));
+    const double t48 = c[20] * t0 * t1 * x[3];
+    const double t49 = c[20] * t0 * t1 * x[2];
+    const double t50 = c[19] * t0 * t1;
     if (!(c[0] > 0.0)) {
         return SPHERE_MUSCLE_SINGULAR;
     }
     if (!(t19 > 0.0)) {
         return SPHERE_MUSCLE_SINGULAR;
     }
-    const double t54 = 1.0 / t19;
-    const double t55 = t51 * t54;
-    const double t57 = t46 - t50 * t55;
-    const double t58 = t57 * t54;
-    const double t59 = t44 * c[12];
-    const double t60 = t53 * t54;
-    const double t61 = t52 * c[12];
-    const double t62 = t48 * t54;
-    const double t63 = t49 * t54;
-    const double t64 = t29 * c[12];
+    const double t51 = 1.0 / t19;
+    const double t52 = t41 * t51;
+    const double t54 = t46 - t50 * t52;
+    const double t55 = t54 * t51;
+    const double t56 = t44 * c[13];
+    const double t57 = t47 * t51;
+    const double t58 = t45 * c[13];
+    const double t59 = t48 * t51;
+    const double t60 = t49 * t51;
+    const double t61 = t29 * c[13];
     J[0] = 0.0;
     J[1] = 0.0;
     J[2] = 1.0;
@@ -369,14 +366,14 @@ int sphere_muscle_jacobian(double t, const double *SPHERE_MUSCLE_RESTRICT x, con
     J[5] = 0.0;
     J[6] = 0.0;
     J[7] = 1.0;
-    J[8] = t59;
-    J[9] = t61;
+    J[8] = t56;
+    J[9] = t58;
     J[10] = 0.0;
-    J[11] = t64;
-    J[12] = t58;
-    J[13] = t60;
-    J[14] = t62;
-    J[15] = t63;
+    J[11] = t61;
+    J[12] = t55;
+    J[13] = t57;
+    J[14] = t59;
+    J[15] = t60;
     for (int i = 0; i < 16; ++i) {
         if (!sphere_muscle_finite(J[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
@@ -417,12 +414,11 @@ int sphere_muscle_residual(double t, const double *SPHERE_MUSCLE_RESTRICT x, con
     const double t19 = 1.0 / t11;
     const double t20 = c[8] + t11 + t16;
     const double t21 = c[1] * (c[9] * t0 * t1 * (x[3] * x[3]) - c[10] * t20 * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14) + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
-    const double t22 = c[1] * t0 * (c[11] * t1 * x[2] * x[3] + c[10] * t20 * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
-    const double t23 = -t22;
+    const double t22 = c[12] * t0 * (c[11] * t1 * x[2] * x[3] + c[10] * t20 * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
     r[0] = xdot[0] - x[2];
     r[1] = xdot[1] - x[3];
     r[2] = c[0] * xdot[2] - t21;
-    r[3] = t17 * xdot[3] - t23;
+    r[3] = t17 * xdot[3] - t22;
     for (int i = 0; i < 4; ++i) {
         if (!sphere_muscle_finite(r[i])) {
             return SPHERE_MUSCLE_NON_FINITE;
@@ -453,15 +449,15 @@ int sphere_muscle_residual_jacobian_x(double t, const double *SPHERE_MUSCLE_REST
     const double t16 = t13 * t13 + t14 * t14 + t15 * t15;
     const double t17 = sqrt(t16);
     const double t18 = x[3] * x[3];
-    const double t19 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 - c[17] * t0 * t15;
+    const double t19 = c[18] * t4 * t1 * t13 + c[18] * t3 * t1 * t14 - c[18] * t0 * t15;
     const double t20 = 1.0 / t17;
-    const double t21 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 - c[17] * t0 * t10;
+    const double t21 = c[18] * t4 * t1 * t8 + c[18] * t3 * t1 * t9 - c[18] * t0 * t10;
     const double t22 = 1.0 / t12;
     const double t23 = 0.5 * t21 * t22 + 0.5 * t19 * t20;
-    const double t24 = c[17] * t0 * t4 * t14 - c[17] * t0 * t3 * t13;
-    const double t25 = c[17] * t0 * t4 * t9 - c[17] * t0 * t3 * t8;
+    const double t24 = c[18] * t0 * t4 * t14 - c[18] * t0 * t3 * t13;
+    const double t25 = c[18] * t0 * t4 * t9 - c[18] * t0 * t3 * t8;
     const double t26 = 0.5 * t22 * t25 + 0.5 * t20 * t24;
-    const double t27 = c[18] * t0 * t1 * x[3];
+    const double t27 = c[19] * t0 * t1 * x[3];
     const double t28 = c[8] + t12 + t17;
     const double t29 = t4 * t13 + t3 * t14;
     const double t30 = t1 * t29 - t0 * t15;
@@ -474,21 +470,19 @@ int sphere_muscle_residual_jacobian_x(double t, const double *SPHERE_MUSCLE_REST
     const double t37 = 1.0 / (t11 * t12);
     const double t38 = 1.0 / (t16 * t17);
     const double t39 = c[1] * (c[9] * (t1 * t1) * t18 - c[10] * t23 * t33 - c[10] * t28 * (t22 * (c[1] - t0 * t31 - t1 * t10) - 0.5 * t21 * t32 * t37 + t20 * (c[1] - t0 * t29 - t1 * t15) - 0.5 * t19 * t30 * t38) - c[9] * (t0 * t0) * t18);
-    const double t40 = c[1] * (c[10] * t26 * t33 + c[10] * t28 * (t1 * t22 * t35 - 0.5 * t25 * t32 * t37 + t1 * t20 * t34 - 0.5 * t24 * t30 * t38));
+    const double t40 = c[12] * (c[10] * t26 * t33 + c[10] * t28 * (t1 * t22 * t35 - 0.5 * t25 * t32 * t37 + t1 * t20 * t34 - 0.5 * t24 * t30 * t38));
     const double t41 = c[1] * t0 * (c[10] * t28 * (0.5 * t21 * t35 * t37 + 0.5 * t19 * t34 * t38) - c[10] * t23 * t36 + c[11] * t0 * x[2] * x[3]) - c[1] * t1 * (c[11] * t1 * x[2] * x[3] + c[10] * t28 * t36);
-    const double t42 = c[1] * t0 * (c[10] * t26 * t36 + c[10] * t28 * (t22 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t25 * t35 * t37 + t20 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t24 * t34 * t38));
-    const double t43 = c[19] * t0 * t1 * x[3];
-    const double t44 = c[19] * t0 * t1 * x[2];
-    const double t45 = c[18] * t0 * t1;
-    const double t46 = -t40;
-    const double t47 = -t42;
+    const double t42 = c[12] * t0 * (c[10] * t26 * t36 + c[10] * t28 * (t22 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t25 * t35 * t37 + t20 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t24 * t34 * t38));
+    const double t43 = c[20] * t0 * t1 * x[3];
+    const double t44 = c[20] * t0 * t1 * x[2];
+    const double t45 = c[19] * t0 * t1;
     dr_dx[0] = (-1.0);
     dr_dx[1] = (-1.0);
     dr_dx[2] = -t39;
-    dr_dx[3] = -t46;
+    dr_dx[3] = -t40;
     dr_dx[4] = -t27;
     dr_dx[5] = t45 * xdot[3] - t41;
-    dr_dx[6] = -t47;
+    dr_dx[6] = -t42;
     dr_dx[7] = -t43;
     dr_dx[8] = -t44;
     for (int i = 0; i < 9; ++i) {
@@ -655,9 +649,7 @@ static int sphere_muscle_rhs_lanes(size_t n, size_t k, double t, const double *S
     double t21[SPHERE_MUSCLE_LANES];
     for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t21[l] = c[1] * (c[9] * t0[l] * t1[l] * (x[3 * n + k + l] * x[3 * n + k + l]) - c[10] * t20[l] * (t18[l] * (t1[l] * (t3[l] * t12[l] + t2[l] * t13[l]) - t0[l] * t14[l]) + t19[l] * (t1[l] * (t3[l] * t7[l] + t2[l] * t8[l]) - t0[l] * t9[l])));
     double t22[SPHERE_MUSCLE_LANES];
-    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t22[l] = c[1] * t0[l] * (c[11] * t1[l] * x[2 * n + k + l] * x[3 * n + k + l] + c[10] * t20[l] * (t18[l] * (t3[l] * t13[l] - t2[l] * t12[l]) + t19[l] * (t3[l] * t8[l] - t2[l] * t7[l])));
-    double t23[SPHERE_MUSCLE_LANES];
-    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t23[l] = -t22[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t22[l] = c[12] * t0[l] * (c[11] * t1[l] * x[2 * n + k + l] * x[3 * n + k + l] + c[10] * t20[l] * (t18[l] * (t3[l] * t13[l] - t2[l] * t12[l]) + t19[l] * (t3[l] * t8[l] - t2[l] * t7[l])));
     bad = 0;
     for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) bad |= !(c[0] > 0.0);
     if (bad) {
@@ -668,16 +660,16 @@ static int sphere_muscle_rhs_lanes(size_t n, size_t k, double t, const double *S
     if (bad) {
         return SPHERE_MUSCLE_SINGULAR;
     }
+    double t23[SPHERE_MUSCLE_LANES];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t23[l] = 1.0 / t17[l];
     double t24[SPHERE_MUSCLE_LANES];
-    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t24[l] = 1.0 / t17[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t24[l] = t22[l] * t23[l];
     double t25[SPHERE_MUSCLE_LANES];
-    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t25[l] = t23[l] * t24[l];
-    double t26[SPHERE_MUSCLE_LANES];
-    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t26[l] = t21[l] * c[12];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) t25[l] = t21[l] * c[13];
     for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[k + l] = x[2 * n + k + l];
     for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[n + k + l] = x[3 * n + k + l];
-    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[2 * n + k + l] = t26[l];
-    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[3 * n + k + l] = t25[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[2 * n + k + l] = t25[l];
+    for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) xdot[3 * n + k + l] = t24[l];
     bad = 0;
     for (size_t i = 0; i < 4; ++i) {
         for (l = 0; l < SPHERE_MUSCLE_LANES; ++l) bad |= !sphere_muscle_finite(xdot[i * n + k + l]);

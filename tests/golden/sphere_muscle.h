@@ -64,7 +64,7 @@ extern "C" {
 #define SPHERE_MUSCLE_NX 4
 #define SPHERE_MUSCLE_NU 0
 #define SPHERE_MUSCLE_NP 10
-#define SPHERE_MUSCLE_NC 20
+#define SPHERE_MUSCLE_NC 21
 #define SPHERE_MUSCLE_NY 1
 
 #define SPHERE_MUSCLE_P_R 0

@@ -16,7 +16,7 @@ impl SphereMuscle {
     pub const NZ: usize = 0;
     pub const NU: usize = 0;
     pub const NP: usize = 10;
-    pub const NC: usize = 20;
+    pub const NC: usize = 21;
     pub const NY: usize = 1;
     pub const PARAMETERS: [&'static str; 10] = [
         "R",
@@ -65,8 +65,8 @@ impl SphereMuscle {
     pub const RESIDUAL_JACOBIAN_XDOT_COLS: [usize; 4] = [0, 1, 2, 3];
     /// The parameter-only constants; compute once per parameter set.
     #[inline]
-    pub fn prepare(p: &[f64; 10]) -> [f64; 20] {
-        let mut c: [f64; 20] = [0.0; 20];
+    pub fn prepare(p: &[f64; 10]) -> [f64; 21] {
+        let mut c: [f64; 21] = [0.0; 21];
         let t0 = p[0] * p[0];
         let t1 = 1.0 / (p[0] * p[0]);
         let t2 = p[0]
@@ -86,19 +86,20 @@ impl SphereMuscle {
         c[9] = p[0] * p[1];
         c[10] = p[2];
         c[11] = 2.0 * p[0] * p[1];
-        c[12] = t1 / p[1];
-        c[13] = 0.5 * p[2];
-        c[14] = t0;
-        c[15] = 0.5 * p[1];
-        c[16] = t2;
-        c[17] = 2.0 * p[0];
-        c[18] = 2.0 * p[1] * t0;
-        c[19] = -(2.0 * p[1] * t0);
+        c[12] = -p[0];
+        c[13] = t1 / p[1];
+        c[14] = 0.5 * p[2];
+        c[15] = t0;
+        c[16] = 0.5 * p[1];
+        c[17] = t2;
+        c[18] = 2.0 * p[0];
+        c[19] = 2.0 * p[1] * t0;
+        c[20] = -(2.0 * p[1] * t0);
         c
     }
     /// M(q), row-major.
     #[inline]
-    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 20]) -> Result<[f64; 4], ::sinew::Error> {
+    pub fn mass_matrix(q: &[f64; 2], c: &[f64; 21]) -> Result<[f64; 4], ::sinew::Error> {
         let mut m: [f64; 4] = [0.0; 4];
         let t0 = q[0].sin();
         m[0] = c[0];
@@ -115,7 +116,7 @@ impl SphereMuscle {
     pub fn forcing(
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 20],
+        c: &[f64; 21],
     ) -> Result<[f64; 2], ::sinew::Error> {
         let mut f: [f64; 2] = [0.0; 2];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
@@ -155,7 +156,7 @@ impl SphereMuscle {
         _t: f64,
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 20],
+        c: &[f64; 21],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut xdot: [f64; 4] = [0.0; 4];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
@@ -181,24 +182,23 @@ impl SphereMuscle {
                 - c[10] * t20
                     * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14)
                         + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
-        let t22 = c[1] * t0
+        let t22 = c[12] * t0
             * (c[11] * t1 * x[2] * x[3]
                 + c[10] * t20
                     * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
-        let t23 = -t22;
         if c[0] <= 0.0 || c[0].is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
         }
         if t17 <= 0.0 || t17.is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
         }
-        let t24 = 1.0 / t17;
-        let t25 = t23 * t24;
-        let t26 = t21 * c[12];
+        let t23 = 1.0 / t17;
+        let t24 = t22 * t23;
+        let t25 = t21 * c[13];
         xdot[0] = x[2];
         xdot[1] = x[3];
-        xdot[2] = t26;
-        xdot[3] = t25;
+        xdot[2] = t25;
+        xdot[3] = t24;
         if !xdot.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
@@ -206,7 +206,7 @@ impl SphereMuscle {
     }
     /// T + V.
     #[inline]
-    pub fn energy(x: &[f64; 4], c: &[f64; 20]) -> Result<f64, ::sinew::Error> {
+    pub fn energy(x: &[f64; 4], c: &[f64; 21]) -> Result<f64, ::sinew::Error> {
         let mut energy: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
         let t4 = c[1] * t0 * t3;
@@ -220,8 +220,8 @@ impl SphereMuscle {
         let t12 = t6 - c[7];
         let t13 = c[8] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
-        energy[0] = c[13] * (t13 * t13)
-            + c[14] * (c[15] * (x[2] * x[2]) + c[15] * (t0 * t0) * (x[3] * x[3]));
+        energy[0] = c[14] * (t13 * t13)
+            + c[15] * (c[16] * (x[2] * x[2]) + c[16] * (t0 * t0) * (x[3] * x[3]));
         if !energy.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
@@ -232,7 +232,7 @@ impl SphereMuscle {
     pub fn outputs(
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 20],
+        c: &[f64; 21],
     ) -> Result<[f64; 1], ::sinew::Error> {
         let mut y: [f64; 1] = [0.0; 1];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
@@ -245,7 +245,7 @@ impl SphereMuscle {
         let t10 = t4 - c[5];
         let t11 = t5 - c[6];
         let t12 = t6 - c[7];
-        y[0] = c[16] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
+        y[0] = c[17] + (t7 * t7 + t8 * t8 + t9 * t9).sqrt()
             + (t10 * t10 + t11 * t11 + t12 * t12).sqrt();
         if !y.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
@@ -258,7 +258,7 @@ impl SphereMuscle {
         _t: f64,
         x: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 20],
+        c: &[f64; 21],
     ) -> Result<[f64; 16], ::sinew::Error> {
         let mut j: [f64; 16] = [0.0; 16];
         let [(t0, t1)] = Self::sincos([x[0]]);
@@ -280,15 +280,15 @@ impl SphereMuscle {
         let t18 = t0 * t0;
         let t19 = c[0] * t18;
         let t20 = x[3] * x[3];
-        let t21 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 - c[17] * t0 * t15;
+        let t21 = c[18] * t4 * t1 * t13 + c[18] * t3 * t1 * t14 - c[18] * t0 * t15;
         let t22 = 1.0 / t17;
-        let t23 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 - c[17] * t0 * t10;
+        let t23 = c[18] * t4 * t1 * t8 + c[18] * t3 * t1 * t9 - c[18] * t0 * t10;
         let t24 = 1.0 / t12;
         let t25 = 0.5 * t23 * t24 + 0.5 * t21 * t22;
-        let t26 = c[17] * t0 * t4 * t14 - c[17] * t0 * t3 * t13;
-        let t27 = c[17] * t0 * t4 * t9 - c[17] * t0 * t3 * t8;
+        let t26 = c[18] * t0 * t4 * t14 - c[18] * t0 * t3 * t13;
+        let t27 = c[18] * t0 * t4 * t9 - c[18] * t0 * t3 * t8;
         let t28 = 0.5 * t24 * t27 + 0.5 * t22 * t26;
-        let t29 = c[18] * t0 * t1 * x[3];
+        let t29 = c[19] * t0 * t1 * x[3];
         let t30 = c[8] + t12 + t17;
         let t31 = t4 * t13 + t3 * t14;
         let t32 = t1 * t31 - t0 * t15;
@@ -299,7 +299,7 @@ impl SphereMuscle {
         let t38 = t4 * t9 - t3 * t8;
         let t39 = t22 * t37 + t24 * t38;
         let t40 = c[11] * t1 * x[2] * x[3] + c[10] * t30 * t39;
-        let t41 = c[1] * t0 * t40;
+        let t41 = c[12] * t0 * t40;
         let t42 = 1.0 / (t11 * t12);
         let t43 = 1.0 / (t16 * t17);
         let t44 = c[1]
@@ -308,7 +308,7 @@ impl SphereMuscle {
                     * (t24 * (c[1] - t0 * t33 - t1 * t10) - 0.5 * t23 * t34 * t42
                         + t22 * (c[1] - t0 * t31 - t1 * t15) - 0.5 * t21 * t32 * t43)
                 - c[9] * t18 * t20);
-        let t45 = c[1]
+        let t45 = c[12]
             * (c[10] * t28 * t35
                 + c[10] * t30
                     * (t1 * t24 * t38 - 0.5 * t27 * t34 * t42 + t1 * t22 * t37
@@ -316,33 +316,30 @@ impl SphereMuscle {
         let t46 = c[1] * t0
             * (c[10] * t30 * (0.5 * t23 * t38 * t42 + 0.5 * t21 * t37 * t43)
                 - c[10] * t25 * t39 + c[11] * t0 * x[2] * x[3]) - c[1] * t1 * t40;
-        let t47 = c[1] * t0
+        let t47 = c[12] * t0
             * (c[10] * t28 * t39
                 + c[10] * t30
                     * (t24 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t27 * t38 * t42
                         + t22 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t26 * t37 * t43));
-        let t48 = c[19] * t0 * t1 * x[3];
-        let t49 = c[19] * t0 * t1 * x[2];
-        let t50 = c[18] * t0 * t1;
-        let t51 = -t41;
-        let t52 = -t45;
-        let t53 = -t47;
+        let t48 = c[20] * t0 * t1 * x[3];
+        let t49 = c[20] * t0 * t1 * x[2];
+        let t50 = c[19] * t0 * t1;
         if c[0] <= 0.0 || c[0].is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
         }
         if t19 <= 0.0 || t19.is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
         }
-        let t54 = 1.0 / t19;
-        let t55 = t51 * t54;
-        let t57 = t46 - t50 * t55;
-        let t58 = t57 * t54;
-        let t59 = t44 * c[12];
-        let t60 = t53 * t54;
-        let t61 = t52 * c[12];
-        let t62 = t48 * t54;
-        let t63 = t49 * t54;
-        let t64 = t29 * c[12];
+        let t51 = 1.0 / t19;
+        let t52 = t41 * t51;
+        let t54 = t46 - t50 * t52;
+        let t55 = t54 * t51;
+        let t56 = t44 * c[13];
+        let t57 = t47 * t51;
+        let t58 = t45 * c[13];
+        let t59 = t48 * t51;
+        let t60 = t49 * t51;
+        let t61 = t29 * c[13];
         j[0] = 0.0;
         j[1] = 0.0;
         j[2] = 1.0;
@@ -351,14 +348,14 @@ impl SphereMuscle {
         j[5] = 0.0;
         j[6] = 0.0;
         j[7] = 1.0;
-        j[8] = t59;
-        j[9] = t61;
+        j[8] = t56;
+        j[9] = t58;
         j[10] = 0.0;
-        j[11] = t64;
-        j[12] = t58;
-        j[13] = t60;
-        j[14] = t62;
-        j[15] = t63;
+        j[11] = t61;
+        j[12] = t55;
+        j[13] = t57;
+        j[14] = t59;
+        j[15] = t60;
         if !j.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
@@ -370,7 +367,7 @@ impl SphereMuscle {
         _t: f64,
         _x: &[f64; 4],
         _u: &[f64; 0],
-        _c: &[f64; 20],
+        _c: &[f64; 21],
     ) -> Result<[f64; 0], ::sinew::Error> {
         let b: [f64; 0] = [0.0; 0];
         Ok(b)
@@ -382,7 +379,7 @@ impl SphereMuscle {
         x: &[f64; 4],
         xdot: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 20],
+        c: &[f64; 21],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut r: [f64; 4] = [0.0; 4];
         let [(t0, t1), (t2, t3)] = Self::sincos([x[0], x[1]]);
@@ -408,15 +405,14 @@ impl SphereMuscle {
                 - c[10] * t20
                     * (t18 * (t1 * (t3 * t12 + t2 * t13) - t0 * t14)
                         + t19 * (t1 * (t3 * t7 + t2 * t8) - t0 * t9)));
-        let t22 = c[1] * t0
+        let t22 = c[12] * t0
             * (c[11] * t1 * x[2] * x[3]
                 + c[10] * t20
                     * (t18 * (t3 * t13 - t2 * t12) + t19 * (t3 * t8 - t2 * t7)));
-        let t23 = -t22;
         r[0] = xdot[0] - x[2];
         r[1] = xdot[1] - x[3];
         r[2] = c[0] * xdot[2] - t21;
-        r[3] = t17 * xdot[3] - t23;
+        r[3] = t17 * xdot[3] - t22;
         if !r.iter().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
@@ -429,7 +425,7 @@ impl SphereMuscle {
         x: &[f64; 4],
         xdot: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 20],
+        c: &[f64; 21],
     ) -> Result<[f64; 9], ::sinew::Error> {
         let mut dr_dx: [f64; 9] = [0.0; 9];
         let [(t0, t1)] = Self::sincos([x[0]]);
@@ -449,15 +445,15 @@ impl SphereMuscle {
         let t16 = t13 * t13 + t14 * t14 + t15 * t15;
         let t17 = t16.sqrt();
         let t18 = x[3] * x[3];
-        let t19 = c[17] * t4 * t1 * t13 + c[17] * t3 * t1 * t14 - c[17] * t0 * t15;
+        let t19 = c[18] * t4 * t1 * t13 + c[18] * t3 * t1 * t14 - c[18] * t0 * t15;
         let t20 = 1.0 / t17;
-        let t21 = c[17] * t4 * t1 * t8 + c[17] * t3 * t1 * t9 - c[17] * t0 * t10;
+        let t21 = c[18] * t4 * t1 * t8 + c[18] * t3 * t1 * t9 - c[18] * t0 * t10;
         let t22 = 1.0 / t12;
         let t23 = 0.5 * t21 * t22 + 0.5 * t19 * t20;
-        let t24 = c[17] * t0 * t4 * t14 - c[17] * t0 * t3 * t13;
-        let t25 = c[17] * t0 * t4 * t9 - c[17] * t0 * t3 * t8;
+        let t24 = c[18] * t0 * t4 * t14 - c[18] * t0 * t3 * t13;
+        let t25 = c[18] * t0 * t4 * t9 - c[18] * t0 * t3 * t8;
         let t26 = 0.5 * t22 * t25 + 0.5 * t20 * t24;
-        let t27 = c[18] * t0 * t1 * x[3];
+        let t27 = c[19] * t0 * t1 * x[3];
         let t28 = c[8] + t12 + t17;
         let t29 = t4 * t13 + t3 * t14;
         let t30 = t1 * t29 - t0 * t15;
@@ -475,7 +471,7 @@ impl SphereMuscle {
                     * (t22 * (c[1] - t0 * t31 - t1 * t10) - 0.5 * t21 * t32 * t37
                         + t20 * (c[1] - t0 * t29 - t1 * t15) - 0.5 * t19 * t30 * t38)
                 - c[9] * (t0 * t0) * t18);
-        let t40 = c[1]
+        let t40 = c[12]
             * (c[10] * t26 * t33
                 + c[10] * t28
                     * (t1 * t22 * t35 - 0.5 * t25 * t32 * t37 + t1 * t20 * t34
@@ -484,23 +480,21 @@ impl SphereMuscle {
             * (c[10] * t28 * (0.5 * t21 * t35 * t37 + 0.5 * t19 * t34 * t38)
                 - c[10] * t23 * t36 + c[11] * t0 * x[2] * x[3])
             - c[1] * t1 * (c[11] * t1 * x[2] * x[3] + c[10] * t28 * t36);
-        let t42 = c[1] * t0
+        let t42 = c[12] * t0
             * (c[10] * t26 * t36
                 + c[10] * t28
                     * (t22 * (t2 - t4 * t8 - t3 * t9) - 0.5 * t25 * t35 * t37
                         + t20 * (t2 - t4 * t13 - t3 * t14) - 0.5 * t24 * t34 * t38));
-        let t43 = c[19] * t0 * t1 * x[3];
-        let t44 = c[19] * t0 * t1 * x[2];
-        let t45 = c[18] * t0 * t1;
-        let t46 = -t40;
-        let t47 = -t42;
+        let t43 = c[20] * t0 * t1 * x[3];
+        let t44 = c[20] * t0 * t1 * x[2];
+        let t45 = c[19] * t0 * t1;
         dr_dx[0] = -1.0;
         dr_dx[1] = -1.0;
         dr_dx[2] = -t39;
-        dr_dx[3] = -t46;
+        dr_dx[3] = -t40;
         dr_dx[4] = -t27;
         dr_dx[5] = t45 * xdot[3] - t41;
-        dr_dx[6] = -t47;
+        dr_dx[6] = -t42;
         dr_dx[7] = -t43;
         dr_dx[8] = -t44;
         if !dr_dx.iter().all(|v| v.is_finite()) {
@@ -515,7 +509,7 @@ impl SphereMuscle {
         x: &[f64; 4],
         _xdot: &[f64; 4],
         _u: &[f64; 0],
-        c: &[f64; 20],
+        c: &[f64; 21],
     ) -> Result<[f64; 4], ::sinew::Error> {
         let mut dr_dxdot: [f64; 4] = [0.0; 4];
         let t0 = x[0].sin();
@@ -568,7 +562,7 @@ impl SphereMuscle {
         t: f64,
         x: &[f64],
         u: &[f64],
-        c: &[f64; 20],
+        c: &[f64; 21],
         xdot: &mut [f64],
     ) -> Result<(), ::sinew::BatchError> {
         const L: usize = if cfg!(target_feature = "avx512f") { 8 } else { 4 };
@@ -612,7 +606,7 @@ impl SphereMuscle {
     fn rhs_lanes<const L: usize>(
         x: &[[f64; L]; 4],
         _u: &[[f64; L]; 0],
-        c: &[f64; 20],
+        c: &[f64; 21],
     ) -> Result<[[f64; L]; 4], ::sinew::Error> {
         let mut xdot = [[0.0; L]; 4];
         let sc0 = Self::sincos::<L>(::core::array::from_fn(|l| x[0][l]));
@@ -703,15 +697,11 @@ impl SphereMuscle {
         }
         let mut t22 = [0.0; L];
         for l in 0..L {
-            t22[l] = c[1] * t0[l]
+            t22[l] = c[12] * t0[l]
                 * (c[11] * t1[l] * x[2][l] * x[3][l]
                     + c[10] * t20[l]
                         * (t18[l] * (t3[l] * t13[l] - t2[l] * t12[l])
                             + t19[l] * (t3[l] * t8[l] - t2[l] * t7[l])));
-        }
-        let mut t23 = [0.0; L];
-        for l in 0..L {
-            t23[l] = -t22[l];
         }
         if c[0] <= 0.0 || c[0].is_nan() {
             return Err(::sinew::Error::SingularMassMatrix);
@@ -721,29 +711,29 @@ impl SphereMuscle {
                 return Err(::sinew::Error::SingularMassMatrix);
             }
         }
+        let mut t23 = [0.0; L];
+        for l in 0..L {
+            t23[l] = 1.0 / t17[l];
+        }
         let mut t24 = [0.0; L];
         for l in 0..L {
-            t24[l] = 1.0 / t17[l];
+            t24[l] = t22[l] * t23[l];
         }
         let mut t25 = [0.0; L];
         for l in 0..L {
-            t25[l] = t23[l] * t24[l];
-        }
-        let mut t26 = [0.0; L];
-        for l in 0..L {
-            t26[l] = t21[l] * c[12];
+            t25[l] = t21[l] * c[13];
         }
         xdot[0] = x[2];
         xdot[1] = x[3];
-        xdot[2] = t26;
-        xdot[3] = t25;
+        xdot[2] = t25;
+        xdot[3] = t24;
         if !xdot.iter().flatten().all(|v| v.is_finite()) {
             return Err(::sinew::Error::NonFinite);
         }
         Ok(xdot)
     }
 }
-impl ::sinew::StaticSystem<2, 4, 0, 10, 20, 1> for SphereMuscle {}
+impl ::sinew::StaticSystem<2, 4, 0, 10, 21, 1> for SphereMuscle {}
 impl ::sinew::Jacobians for SphereMuscle {
     const RESIDUAL_JACOBIAN_X_ROW_PTR: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_ROW_PTR;
     const RESIDUAL_JACOBIAN_X_COLS: &'static [usize] = &Self::RESIDUAL_JACOBIAN_X_COLS;
@@ -840,7 +830,7 @@ impl ::sinew::Jacobians for SphereMuscle {
         Ok(())
     }
 }
-impl ::sinew::StaticJacobians<4, 0, 20> for SphereMuscle {}
+impl ::sinew::StaticJacobians<4, 0, 21> for SphereMuscle {}
 impl ::sinew::System for SphereMuscle {
     const NAME: &'static str = "sphere_muscle";
     const NQ: usize = 2;
@@ -850,7 +840,7 @@ impl ::sinew::System for SphereMuscle {
     const INPUTS: &'static [&'static str] = &Self::INPUTS;
     const INPUT_DEFAULTS: &'static [f64] = &Self::INPUT_DEFAULTS;
     const NP: usize = 10;
-    const NC: usize = 20;
+    const NC: usize = 21;
     const NY: usize = 1;
     const COORDINATES: &'static [&'static str] = &Self::COORDINATES;
     const PARAMETERS: &'static [&'static str] = &Self::PARAMETERS;
@@ -864,7 +854,7 @@ impl ::sinew::System for SphereMuscle {
     fn prepare(p: &[f64], c: &mut [f64]) -> Result<(), ::sinew::Error> {
         let p: &[f64; 10] = p.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         Self::check_parameters(p)?;
-        let out: &mut [f64; 20] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
+        let out: &mut [f64; 21] = c.try_into().map_err(|_| ::sinew::Error::WrongLength)?;
         *out = Self::prepare(p);
         Ok(())
     }

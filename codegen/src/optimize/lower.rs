@@ -391,6 +391,10 @@ pub(super) struct Lowerer<'a> {
     /// in it to take (the root itself when it is a product; a term of it
     /// when it is a sum, which is as correct, only a different choice).
     sign_into_constant: bool,
+    /// Set while such a root that is a product is built: a negative sign
+    /// left over goes into its literal factor (−4·x, not −(4·x)), so that
+    /// the value needs no negation of its own.
+    sign_into_literal: bool,
     /// sin(u) ↔ cos(u) when both are needed.
     partner: HashMap<ExprId, ExprId>,
     /// x → the node x^(1/2), when other half-integer powers of x can reuse it.
@@ -411,6 +415,7 @@ impl<'a> Lowerer<'a> {
             negated: HashSet::new(),
             value_roots: HashSet::new(),
             sign_into_constant: false,
+            sign_into_literal: false,
             partner: HashMap::new(),
             sqrt_of: HashMap::new(),
             literal_cache: HashMap::new(),
@@ -744,8 +749,11 @@ impl<'a> Lowerer<'a> {
     /// `let t = value`, with a negative value's sign kept out of it.
     fn emit_temporary(&mut self, e: ExprId) {
         self.sign_into_constant = self.value_roots.contains(&e);
+        self.sign_into_literal =
+            self.sign_into_constant && matches!(self.arena.node(e), Node::Mul(_));
         let (neg, value) = self.build_signed(e);
         self.sign_into_constant = false;
+        self.sign_into_literal = false;
         let var = self.fresh();
         if neg {
             self.negated.insert(var);
@@ -888,6 +896,7 @@ impl<'a> Lowerer<'a> {
 
     fn product(&mut self, fs: &[ExprId]) -> (bool, Expr) {
         let into_constant = std::mem::take(&mut self.sign_into_constant);
+        let into_literal = std::mem::take(&mut self.sign_into_literal);
         let mut coeff = Num::Rat(Rational::ONE);
         let mut fixed: Vec<ExprId> = Vec::new();
         let mut varying: Vec<ExprId> = Vec::new();
@@ -918,7 +927,7 @@ impl<'a> Lowerer<'a> {
             } else {
                 self.arena.num(coeff)
             };
-            let mut g = fixed;
+            let mut g = fixed.clone();
             g.push(c);
             let g = self.arena.mul(&g);
             num.push(self.leaf(g));
@@ -937,6 +946,21 @@ impl<'a> Lowerer<'a> {
             let (n, x) = self.operand_signed(f);
             neg ^= n;
             num.push(x);
+        }
+        if into_literal && neg && num.len() > 1 {
+            if let Expr::Lit(m) = num[0] {
+                num[0] = Expr::Lit(-m);
+                neg = false;
+            } else if !fixed.is_empty() {
+                // A negated temporary among the factors: the constant's own
+                // negative, an entry of `c` that costs nothing per call.
+                let c = coeff.times(Num::Rat(Rational::MINUS_ONE));
+                let mut g = fixed;
+                g.push(self.arena.num(c));
+                let g = self.arena.mul(&g);
+                num[0] = self.leaf(g);
+                neg = false;
+            }
         }
         let numer = match num.len() {
             0 => Expr::Lit(1.0),
