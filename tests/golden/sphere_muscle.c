@@ -131,8 +131,7 @@ uint32_t sphere_muscle_abi_version(void) {
 
 void sphere_muscle_prepare(const double *SPHERE_MUSCLE_RESTRICT p, double *SPHERE_MUSCLE_RESTRICT c) {
     const double t0 = p[0] * p[0];
-    const double t1 = 1.0 / (p[0] * p[0]);
-    const double t2 = p[0] * acos(t0 * (p[4] * p[7] * t1 + p[5] * p[8] * t1 + p[6] * p[9] * t1) / (sqrt(p[4] * p[4] + p[5] * p[5] + p[6] * p[6]) * sqrt(p[7] * p[7] + p[8] * p[8] + p[9] * p[9])));
+    const double t1 = p[0] * acos((p[4] * p[7] + p[5] * p[8] + p[6] * p[9]) / (sqrt(p[4] * p[4] + p[5] * p[5] + p[6] * p[6]) * sqrt(p[7] * p[7] + p[8] * p[8] + p[9] * p[9])));
     c[0] = p[1] * t0;
     c[1] = p[0];
     c[2] = p[4];
@@ -141,16 +140,16 @@ void sphere_muscle_prepare(const double *SPHERE_MUSCLE_RESTRICT p, double *SPHER
     c[5] = p[7];
     c[6] = p[8];
     c[7] = p[9];
-    c[8] = t2 - p[3];
+    c[8] = t1 - p[3];
     c[9] = p[0] * p[1];
     c[10] = p[2];
     c[11] = 2.0 * p[0] * p[1];
     c[12] = -p[0];
-    c[13] = t1 / p[1];
+    c[13] = 1.0 / (p[0] * p[0] * p[1]);
     c[14] = 0.5 * p[2];
     c[15] = t0;
     c[16] = 0.5 * p[1];
-    c[17] = t2;
+    c[17] = t1;
     c[18] = 2.0 * p[0];
     c[19] = 2.0 * p[1] * t0;
     c[20] = -(2.0 * p[1] * t0);

@@ -431,6 +431,18 @@ impl Arena {
         if coeff.is_zero() {
             return self.zero();
         }
+        // |x|^2k came out as x^2k: merged with the other powers of x
+        // (R²·|R|⁻² is 1). Each round merges two factors, so this ends.
+        let base = |a: &Self, x: ExprId| match a.node(x) {
+            Node::Pow(b, _) => *b,
+            _ => x,
+        };
+        let mut bases = std::collections::HashSet::new();
+        if out.iter().any(|&x| !bases.insert(base(self, x))) {
+            let c = self.num(coeff);
+            out.push(c);
+            return self.mul(&out);
+        }
         out.sort_unstable();
         if out.is_empty() {
             return self.num(coeff);
@@ -1213,6 +1225,21 @@ mod tests {
         let guard = a.select(c, k, minus);
         let e = a.func(Func::Ln, guard);
         assert!(matches!(a.node(e), Node::Func(Func::Ln, _)));
+    }
+
+    #[test]
+    fn an_even_power_of_an_absolute_value_merges_with_the_powers_of_its_argument() {
+        let mut a = Arena::new();
+        let r = a.new_param("r");
+        let x = a.new_param("x");
+        let abs = a.func(Func::Abs, r);
+        let inv = a.powi(abs, -1);
+        let r2 = a.powi(r, 2);
+        // r² · |r|⁻¹ · |r|⁻¹ · x = x
+        assert_eq!(a.mul(&[r2, inv, inv, x]), x);
+        let r3 = a.powi(r, 3);
+        let e = a.mul(&[inv, r3, inv]);
+        assert_eq!(e, r);
     }
 
     #[test]
