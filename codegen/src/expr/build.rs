@@ -408,6 +408,8 @@ impl Arena {
             return self.zero();
         }
         let mut out: Vec<ExprId> = Vec::with_capacity(order.len());
+        // Whether a power came out over another base (|x|^2k = x^2k).
+        let mut rebased = false;
         for b in order {
             let es = exps.remove(&b).unwrap_or_default();
             let e = if es.len() == 1 { es[0] } else { self.add(&es) };
@@ -417,7 +419,12 @@ impl Arena {
                 Node::Rat(_) | Node::Float(_) => {
                     coeff = coeff.times(self.as_num(p).unwrap_or(Num::Rat(Rational::ONE)))
                 }
+                Node::Pow(nb, _) if nb != b => {
+                    rebased = true;
+                    out.push(p);
+                }
                 Node::Mul(xs) => {
+                    rebased = true;
                     for x in xs.iter() {
                         match self.as_num(*x) {
                             Some(n) => coeff = coeff.times(n),
@@ -425,7 +432,10 @@ impl Arena {
                         }
                     }
                 }
-                _ => out.push(p),
+                _ => {
+                    rebased |= p != b;
+                    out.push(p);
+                }
             }
         }
         if coeff.is_zero() {
@@ -438,7 +448,7 @@ impl Arena {
             _ => x,
         };
         let mut bases = std::collections::HashSet::new();
-        if out.iter().any(|&x| !bases.insert(base(self, x))) {
+        if rebased && out.iter().any(|&x| !bases.insert(base(self, x))) {
             let c = self.num(coeff);
             out.push(c);
             return self.mul(&out);
@@ -1240,6 +1250,10 @@ mod tests {
         let r3 = a.powi(r, 3);
         let e = a.mul(&[inv, r3, inv]);
         assert_eq!(e, r);
+        // √(r²) = |r| meets |r|⁻¹.
+        let half = a.rational(Rational::HALF);
+        let root = a.pow(r2, half);
+        assert_eq!(a.mul(&[root, inv, x]), x);
     }
 
     #[test]
