@@ -398,22 +398,19 @@ impl Program {
     /// Whether an expression of any function calls `func` (sin and cos
     /// computed together, [`Stmt::SinCos`], aside).
     pub fn calls(&self, func: Func) -> bool {
-        self.functions.iter().any(|f| {
-            f.stmts
-                .iter()
-                .flat_map(Stmt::exprs)
-                .any(|e| e.any(|x| matches!(x, Expr::Call(g, _) if *g == func)))
-        })
+        self.any_expr(|x| matches!(x, Expr::Call(g, _) if *g == func))
     }
 
     /// Whether some function calls atan2 (and so carries its kernel).
     pub fn calls_atan2(&self) -> bool {
-        self.functions.iter().any(|f| {
-            f.stmts
-                .iter()
-                .flat_map(Stmt::exprs)
-                .any(|e| e.any(|x| matches!(x, Expr::Atan2(..))))
-        })
+        self.any_expr(|x| matches!(x, Expr::Atan2(..)))
+    }
+
+    /// Whether `pred` holds for some expression of some function.
+    fn any_expr(&self, pred: impl Fn(&Expr) -> bool) -> bool {
+        self.functions
+            .iter()
+            .any(|f| f.stmts.iter().flat_map(Stmt::exprs).any(|e| e.any(&pred)))
     }
 
     /// The state's length, 2·NQ + NZ.
